@@ -1,0 +1,397 @@
+"""The ND-MPC problem of one control agent (paper §4.2, eqs. 18-22), built once with CasADi.
+
+Agent i with leader j predicts its displacement d = d^{ji} (the leader seen from i's frame) over
+p samples with the formation vector model (3)-(4), driven by its own controls and the leader's
+predicted controls (received over the LAN one sample late), and minimises
+
+    J = sum_h <d_{k+h} - d̄>² + mu |u_{k+h-1}|² + sigma |Δu_{k+h-1}|²
+        + eta sum_{h<p} |u_{k+h-1|k} - u_{k+h-1|k-1}|²                        (19)
+
+with <e>² = rho_x e_x² + rho_y e_y² + rho_theta sin²(e_theta / 2)                (18)
+
+subject to the bounds (1a) and increment bounds (1b), the collision constraint (22) on the first
+move against the nearest vehicles, and the stability constraint (20)-(21) on the last control of
+the shifted previous plan. The stability constraint can be hard, soft (an exact L1 penalty on its
+violation, so it holds whenever it can) or off.
+
+The problem is a CasADi ``nlpsol`` (IPOPT) with every changing quantity a parameter, so each
+sample costs one call and no rebuild.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+NO_NEIGHBOUR = 1.0e3  # formation units: where unused collision-constraint slots are parked
+NO_STABILITY_BOUND = 1.0e9  # r_k when the stability constraint does not apply this sample
+
+
+@dataclass(frozen=True)
+class NdmpcSettings:
+    """Settings of one agent's ND-MPC problem (the paper's Table 1 and the solver).
+
+    All speeds are normalised (a movement per sample) and lengths in formation units.
+    """
+
+    horizon: int
+    v_min: float
+    v_max: float
+    s_min: float
+    s_max: float
+    w_max: float
+    dv_max: float
+    ds_max: float
+    dw_max: float
+    rho_x: float
+    rho_y: float
+    rho_theta: float
+    mu: float
+    sigma: float
+    eta: float
+    collision_distance: float
+    stability: str = "soft"
+    stability_penalty: float = 1.0e3
+    neighbours: int = 4
+    max_iter: int = 100
+
+    @classmethod
+    def from_scenario(cls, mpc) -> NdmpcSettings:
+        """Build from a scenario's ``[mpc]`` section (:class:`uuvsim.scenario.MPC`)."""
+        fields = cls.__dataclass_fields__
+        return cls(**{k: getattr(mpc, k) for k in fields})
+
+    @property
+    def lower(self) -> np.ndarray:
+        """Lower bounds of (v, s, w)."""
+        return np.array([self.v_min, self.s_min, -self.w_max])
+
+    @property
+    def upper(self) -> np.ndarray:
+        """Upper bounds of (v, s, w)."""
+        return np.array([self.v_max, self.s_max, self.w_max])
+
+    @property
+    def max_increment(self) -> np.ndarray:
+        """Increment bounds of (v, s, w) per sample."""
+        return np.array([self.dv_max, self.ds_max, self.dw_max])
+
+    @property
+    def safety_distance(self) -> float:
+        """Right-hand side of (22): d + sqrt(2) max(|v_min|, |s_min|, |v_max|, |s_max|)."""
+        vmax = max(abs(self.v_min), abs(self.s_min), abs(self.v_max), abs(self.s_max))
+        return self.collision_distance + np.sqrt(2.0) * vmax
+
+
+@dataclass
+class NdmpcSolution:
+    """The result of one solve."""
+
+    plan: np.ndarray  #: (p, 3) controls u_{k|k} ... u_{k+p-1|k}
+    prediction: np.ndarray  #: (p+1, 3) displacements d_k ... d_{k+p}
+    cost: float
+    success: bool
+    status: str
+    stability_violation: float  #: slack of the soft stability constraint (0 when it holds)
+    solve_ms: float
+
+
+def _rot(a):
+    c, s = ca.cos(a), ca.sin(a)
+    return c, s
+
+
+def _formation_step(d, u, ul):
+    """Eq. (3)-(4) in CasADi: d+ = T(w)(d - u + T^{-1}(theta^{ji}) ul)."""
+    ct, st = _rot(d[2])
+    # T^{-1}(theta) ul = (c ul_x - s ul_y, s ul_x + c ul_y, ul_w)
+    ex = d[0] - u[0] + ct * ul[0] - st * ul[1]
+    ey = d[1] - u[1] + st * ul[0] + ct * ul[1]
+    eth = d[2] - u[2] + ul[2]
+    cw, sw = _rot(u[2])
+    return ca.vertcat(cw * ex + sw * ey, -sw * ex + cw * ey, eth)
+
+
+class NdmpcProblem:
+    """One agent's ND-MPC, built once and solved with parameters each sample.
+
+    Parameters
+    ----------
+    settings : NdmpcSettings
+        Horizon, bounds, weights, collision distance and solver options.
+
+    Examples
+    --------
+    >>> s = NdmpcSettings(5, 0, .5, 0, 0, 1, .35, 0, .7, 10, 10, 1, .4, 1, 1, .5)
+    >>> mpc = NdmpcProblem(s)
+    >>> sol = mpc.solve(d=np.array([1.5, -1, 0]), d_ref=np.array([1, -1, 0]),
+    ...                 leader_plan=np.tile([.2, 0, 0], (5, 1)))
+    >>> bool(sol.success), bool(sol.plan[0, 0] > 0.2)
+    (True, True)
+    """
+
+    def __init__(self, settings: NdmpcSettings):
+        self.settings = s = settings
+        p, m = s.horizon, s.neighbours
+        self.p, self.m = p, m
+        U = ca.SX.sym("U", 3, p)
+        slack = ca.SX.sym("slack", 1)
+        d0 = ca.SX.sym("d0", 3)
+        d_ref = ca.SX.sym("d_ref", 3)
+        UL = ca.SX.sym("UL", 3, p)  # leader's predicted controls for k ... k+p-1
+        Uprev = ca.SX.sym("Uprev", 3, p)  # own plan from k-1, for k-1 ... k+p-2
+        u_last = ca.SX.sym("u_last", 3)  # control applied at k-1
+        NB = ca.SX.sym("NB", 3, m)  # neighbours' configurations in own frame
+        NBU = ca.SX.sym("NBU", 3 * p, m)  # neighbours' predicted controls (broadcast plans)
+        r_k = ca.SX.sym("r_k", 1)  # stability bound (21)
+        params = ca.vertcat(
+            d0, d_ref, ca.vec(UL), ca.vec(Uprev), u_last, ca.vec(NB), ca.vec(NBU), r_k
+        )
+
+        def disp_cost(d):
+            e = d - d_ref
+            return s.rho_x * e[0] ** 2 + s.rho_y * e[1] ** 2 + s.rho_theta * ca.sin(e[2] / 2) ** 2
+
+        cost = 0
+        d = d0
+        prev_u = u_last
+        g, lbg, ubg = [], [], []
+        inc = self.settings.max_increment
+        for h in range(p):
+            u = U[:, h]
+            d = _formation_step(d, u, UL[:, h])
+            du = u - prev_u
+            cost += disp_cost(d) + s.mu * ca.sumsqr(u) + s.sigma * ca.sumsqr(du)
+            if h < p - 1:
+                cost += s.eta * ca.sumsqr(u - Uprev[:, h + 1])
+            g.append(du)
+            lbg += list(-inc)
+            ubg += list(inc)
+            prev_u = u
+        # (22): the first move keeps the safety distance from where each neighbour is now, which
+        # covers any move the neighbour makes meanwhile. Beyond the first move the neighbours are
+        # predicted with their broadcast plans, so that the plan steers around a stopped vehicle
+        # instead of running into (22) again at every sample.
+        safety = s.safety_distance
+        for j in range(m):
+            g.append(ca.sumsqr(NB[:2, j] - U[:2, 0]) - safety**2)
+            lbg.append(0.0)
+            ubg.append(ca.inf)
+            dn = NB[:, j]
+            for h in range(p - 1):
+                dn = _formation_step(dn, U[:, h], NBU[3 * h : 3 * h + 3, j])
+                nxt = _formation_step(dn, U[:, h + 1], NBU[3 * h + 3 : 3 * h + 6, j])
+                g.append(ca.sumsqr(nxt[:2]) - safety**2)
+                lbg.append(0.0)
+                ubg.append(ca.inf)
+        x = ca.vec(U)
+        if s.stability != "off":
+            # (20): terminal stage of the shifted previous plan completed by the new last control
+            dc = d0
+            for h in range(p - 1):
+                dc = _formation_step(dc, Uprev[:, h + 1], UL[:, h])
+            dc = _formation_step(dc, U[:, p - 1], UL[:, p - 1])
+            terminal = (
+                disp_cost(dc)
+                + s.mu * ca.sumsqr(U[:, p - 1])
+                + s.sigma * ca.sumsqr(U[:, p - 1] - Uprev[:, p - 1])
+            )
+            if s.stability == "soft":
+                g.append(terminal - r_k - slack)
+                cost += s.stability_penalty * slack
+                x = ca.vertcat(x, slack)
+            else:
+                g.append(terminal - r_k)
+            lbg.append(-ca.inf)
+            ubg.append(0.0)
+        self._has_slack = s.stability == "soft"
+        if s.stability != "off":
+            u_tail = ca.SX.sym("u_tail", 3)
+            terminal_of_tail = ca.substitute(terminal, U[:, p - 1], u_tail)
+            tail_params = ca.vertcat(d0, d_ref, ca.vec(UL), ca.vec(Uprev))
+            self._terminal = ca.Function("terminal", [U, d0, d_ref, UL, Uprev], [terminal])
+            self._tail_solver = ca.nlpsol(
+                "terminal_min",
+                "ipopt",
+                {"x": u_tail, "p": tail_params, "f": terminal_of_tail},
+                {
+                    "print_time": False,
+                    "ipopt.print_level": 0,
+                    "ipopt.sb": "yes",
+                    "ipopt.max_iter": 50,
+                },
+            )
+        nlp = {"x": x, "p": params, "f": cost, "g": ca.vertcat(*g)}
+        opts = {
+            "print_time": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": s.max_iter,
+            "ipopt.tol": 1e-8,
+            "ipopt.warm_start_init_point": "yes",
+            "ipopt.mu_init": 1e-3,
+        }
+        self._solver = ca.nlpsol("ndmpc", "ipopt", nlp, opts)
+        self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
+        lbx = np.tile(s.lower, p)
+        ubx = np.tile(s.upper, p)
+        if self._has_slack:
+            lbx, ubx = np.append(lbx, 0.0), np.append(ubx, np.inf)
+        self._lbx, self._ubx = lbx, ubx
+        # Rollout of the prediction model, for r_k and for logs
+        D = [d0]
+        for h in range(p):
+            D.append(_formation_step(D[-1], U[:, h], UL[:, h]))
+        self._predict = ca.Function("predict", [d0, U, UL], [ca.horzcat(*D)])
+        self._disp_cost = ca.Function("disp_cost", [d0, d_ref], [disp_cost(d0)])
+
+    def terminal_stage(self, plan, d, d_ref, leader_plan, prev_plan) -> float:
+        """Left side of (20) for ``plan``'s last control (needs stability != 'off')."""
+        return float(self._terminal(plan.T, d, d_ref, leader_plan.T, prev_plan.T))
+
+    def min_terminal_stage(self, d, d_ref, leader_plan, prev_plan) -> float:
+        """Smallest left side of (20) any last control within the bounds reaches.
+
+        If it exceeds r_k the stability constraint cannot be met this sample.
+        """
+        params = np.concatenate([d, d_ref, leader_plan.ravel(), prev_plan.ravel()])
+        out = self._tail_solver(
+            x0=prev_plan[-1], p=params, lbx=self.settings.lower, ubx=self.settings.upper
+        )
+        return float(out["f"])
+
+    def predict(self, d: np.ndarray, plan: np.ndarray, leader_plan: np.ndarray) -> np.ndarray:
+        """Displacements d_k ... d_{k+p} under ``plan`` and ``leader_plan``, shape (p+1, 3)."""
+        return np.asarray(self._predict(d, plan.T, leader_plan.T)).T
+
+    def displacement_cost(self, d: np.ndarray, d_ref: np.ndarray) -> float:
+        """<d - d̄>² of eq. (18)."""
+        return float(self._disp_cost(d, d_ref))
+
+    def stability_bound(
+        self,
+        d: np.ndarray,
+        d_ref: np.ndarray,
+        u_last: np.ndarray,
+        u_before_last: np.ndarray,
+        prev_plan: np.ndarray,
+        prev_prediction: np.ndarray,
+        leader_plan: np.ndarray,
+    ) -> float:
+        """r_k of eq. (21), from what the agent knows at sample k.
+
+        Parameters
+        ----------
+        d, d_ref : ndarray (3,)
+            The displacement now and its desired value.
+        u_last, u_before_last : ndarray (3,)
+            Controls applied at k-1 and k-2.
+        prev_plan : ndarray (p, 3)
+            The optimal plan computed at k-1 (for k-1 ... k+p-2).
+        prev_prediction : ndarray (p+1, 3)
+            The displacements predicted at k-1 (for k-1 ... k+p-1).
+        leader_plan : ndarray (p, 3)
+            The leader's predicted controls now available for k ... k+p-1.
+        """
+        s = self.settings
+        r = (
+            self.displacement_cost(d, d_ref)
+            + s.mu * float(u_last @ u_last)
+            + s.sigma * float((u_last - u_before_last) @ (u_last - u_before_last))
+        )
+        candidate = np.vstack([prev_plan[1:], prev_plan[-1:]])
+        now = self.predict(d, candidate, leader_plan)  # d_{k|k} ... with the shifted plan
+        for h in range(self.p):
+            r -= self.displacement_cost(now[h], d_ref) - self.displacement_cost(
+                prev_prediction[h + 1], d_ref
+            )
+        return r
+
+    def solve(
+        self,
+        d: np.ndarray,
+        d_ref: np.ndarray,
+        leader_plan: np.ndarray,
+        prev_plan: np.ndarray | None = None,
+        u_last: np.ndarray | None = None,
+        neighbours: np.ndarray | None = None,
+        neighbour_plans: np.ndarray | None = None,
+        r_k: float = NO_STABILITY_BOUND,
+        warm_start: np.ndarray | None = None,
+    ) -> NdmpcSolution:
+        """Solve the problem for the current information.
+
+        Parameters
+        ----------
+        d : ndarray (3,)
+            Current displacement d^{ji}_k (leader seen from this vehicle).
+        d_ref : ndarray (3,)
+            Desired displacement d̄^{ji}.
+        leader_plan : ndarray (p, 3)
+            Leader's predicted controls for k ... k+p-1.
+        prev_plan : ndarray (p, 3), optional
+            Own plan from k-1 (for k-1 ... k+p-2); default: all ``u_last``.
+        u_last : ndarray (3,), optional
+            Control applied at k-1; default zeros.
+        neighbours : ndarray (q, 3), optional
+            Other vehicles' configurations in this vehicle's frame; the nearest
+            ``settings.neighbours`` enter the collision constraint.
+        neighbour_plans : ndarray (q, p, 3), optional
+            Their predicted controls for k ... k+p-1; default: they stay where they are.
+        r_k : float
+            The stability bound (21); the default switches the constraint off for this sample.
+        warm_start : ndarray (p, 3), optional
+            Initial guess; default the shifted previous plan.
+        """
+        p, m = self.p, self.m
+        u_last = np.zeros(3) if u_last is None else np.asarray(u_last, float)
+        if prev_plan is None:
+            prev_plan = np.tile(u_last, (p, 1))
+        nb = np.zeros((m, 3))
+        nb[:, :2] = NO_NEIGHBOUR
+        nbu = np.zeros((m, p, 3))
+        if neighbours is not None and len(neighbours) and m:
+            neighbours = np.asarray(neighbours, float)
+            xy = neighbours[:, :2]
+            order = np.argsort(np.einsum("ij,ij->i", xy, xy))[:m]
+            nb[: len(order)] = neighbours[order]
+            if neighbour_plans is not None:
+                nbu[: len(order)] = np.asarray(neighbour_plans, float)[order]
+        params = np.concatenate(
+            [
+                d,
+                d_ref,
+                leader_plan.ravel(),
+                prev_plan.ravel(),
+                u_last,
+                nb.ravel(),
+                nbu.ravel(),
+                [r_k],
+            ]
+        )
+        if warm_start is None:
+            warm_start = np.vstack([prev_plan[1:], prev_plan[-1:]])
+        x0 = np.clip(warm_start.ravel(), self._lbx[: 3 * p], self._ubx[: 3 * p])
+        if self._has_slack:
+            x0 = np.append(x0, 0.0)
+        t0 = time.perf_counter()
+        out = self._solver(
+            x0=x0, p=params, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg
+        )
+        solve_ms = 1e3 * (time.perf_counter() - t0)
+        stats = self._solver.stats()
+        xs = np.asarray(out["x"]).ravel()
+        plan = xs[: 3 * p].reshape(p, 3)
+        slack = float(xs[-1]) if self._has_slack else 0.0
+        return NdmpcSolution(
+            plan=plan,
+            prediction=self.predict(d, plan, leader_plan),
+            cost=float(out["f"]),
+            success=bool(stats["success"]),
+            status=str(stats["return_status"]),
+            stability_violation=max(slack, 0.0),
+            solve_ms=solve_ms,
+        )

@@ -1,0 +1,77 @@
+"""Agent functions in isolation: prediction reuse, CFAULT, VFAULT/FTC agreement."""
+
+import numpy as np
+
+from uuvsim.agent.cfault import CommFaultDetector
+from uuvsim.agent.knowledge import FleetKnowledge
+from uuvsim.messages import FaultFlag, Prediction
+
+
+def plan_from(k, p=5):
+    # a recognisable plan: surge k/100 + step/1000
+    return np.array([[k / 100 + h / 1000, 0.0, 0.01] for h in range(p)])
+
+
+def test_prediction_reuse_during_a_short_silence():
+    kn = FleetKnowledge(n_vehicles=3, horizon=5)
+    kn.absorb([Prediction(2, 14, plan_from(14))])
+    # nothing arrives at 16..19; at k the follower uses the plan made at 14, shifted by k - 14
+    for k in range(15, 19):
+        got = kn.predicted_controls(2, k)
+        np.testing.assert_allclose(got[0], plan_from(14)[k - 14])
+        np.testing.assert_allclose(got[-1], plan_from(14)[-1])  # padded with the last entry
+    np.testing.assert_allclose(kn.predicted_controls(2, 25), np.tile(plan_from(14)[-1], (5, 1)))
+
+
+def test_a_vehicle_in_fault_is_predicted_stopped_until_it_recovers():
+    kn = FleetKnowledge(n_vehicles=3, horizon=5)
+    kn.absorb([Prediction(1, 54, plan_from(54))])
+    kn.absorb([FaultFlag(1, 55, since=55, recoverable=True, pose=(0, 0, 0))])
+    assert np.all(kn.predicted_controls(1, 56) == 0)
+    kn.absorb([Prediction(1, 80, plan_from(80))])
+    assert kn.recovered == [1]
+    np.testing.assert_allclose(kn.predicted_controls(1, 81)[0], plan_from(80)[1])
+
+
+def test_cfault_declares_after_more_than_p_missing_broadcasts():
+    det = CommFaultDetector(own=1, horizon=5, delay=1)
+    last_heard = {1: 0, 2: 14}
+    # V2's last broadcast is from k = 14; at k, broadcasts 15 .. k-1 are missing
+    declared_at = None
+    for k in range(15, 30):
+        last_heard[1] = k - 1
+        if det.update(k, last_heard, [1, 2], own_modem_ok=True):
+            declared_at = k
+            break
+    assert declared_at == 21  # six missing broadcasts (15..20) > p = 5
+    assert det.declared == {2: 15}
+
+
+def test_cfault_self_test_agrees_with_the_others():
+    silent = CommFaultDetector(own=2, horizon=5, delay=1)
+    other = CommFaultDetector(own=1, horizon=5, delay=1)
+    k_fail = 15
+    for k in range(k_fail, 30):
+        a = silent.update(k, {1: k - 1}, [1, 2], own_modem_ok=False)
+        b = other.update(k, {2: k_fail - 1, 1: k - 1}, [1, 2], own_modem_ok=True)
+        assert a == b
+        if a:
+            assert k == k_fail + 6
+            break
+    assert silent.declared == other.declared == {2: k_fail}
+
+
+def test_f1_is_tolerated_but_a_long_silence_reconfigures():
+    from tests.conftest import run_paper
+
+    _, m = run_paper(
+        "faults.f2.enabled=false",
+        "faults.f3.enabled=false",
+        "faults.f1.duration=12",
+        "mission.samples=45",
+    )
+    (rec,) = m["reconfigurations"]
+    assert rec["kind"] == "communication" and rec["cause"] == "f1"
+    assert rec["k"] == 15 + 6
+    assert rec["slots"]["2"] == "V4" and rec["slots"]["4"] == "V2"
+    assert rec["agreed"]

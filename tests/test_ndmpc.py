@@ -1,0 +1,78 @@
+"""The ND-MPC problem of one agent (controllers/ndmpc.py)."""
+
+import numpy as np
+import pytest
+
+from controllers.ndmpc import NdmpcProblem, NdmpcSettings
+
+
+@pytest.fixture(scope="module")
+def settings():
+    return NdmpcSettings(
+        horizon=5,
+        v_min=0.0,
+        v_max=0.5,
+        s_min=0.0,
+        s_max=0.0,
+        w_max=np.pi / 3,
+        dv_max=0.35,
+        ds_max=0.0,
+        dw_max=2 * np.pi / 9,
+        rho_x=10,
+        rho_y=10,
+        rho_theta=0.5,
+        mu=0.4,
+        sigma=1,
+        eta=1,
+        collision_distance=0.5,
+        stability="off",
+    )
+
+
+def test_follower_behind_its_slot_speeds_up_within_bounds(settings):
+    mpc = NdmpcProblem(settings)
+    d_ref = np.array([1.0, -1.0, 0.0])
+    leader = np.tile([0.2, 0.0, 0.0], (5, 1))
+    sol = mpc.solve(np.array([2.0, -1.0, 0.0]), d_ref, leader, u_last=np.array([0.2, 0, 0]))
+    assert sol.success
+    assert sol.plan[0, 0] > 0.2  # it catches up
+    assert np.all(sol.plan >= settings.lower - 1e-8) and np.all(sol.plan <= settings.upper + 1e-8)
+    steps = np.abs(np.diff(np.vstack([[0.2, 0, 0], sol.plan]), axis=0))
+    assert np.all(steps <= settings.max_increment + 1e-8)
+    # the prediction ends closer to the slot than it started
+    err = np.linalg.norm(sol.prediction[:, :2] - d_ref[:2], axis=1)
+    assert err[-1] < err[0]
+
+
+def test_collision_constraint_keeps_the_first_move_clear(settings):
+    mpc = NdmpcProblem(settings)
+    # a stopped vehicle dead ahead at 1.3; going straight at full speed would come within 0.8
+    blocker = np.array([[1.3, 0.0, 0.0]])
+    sol = mpc.solve(
+        np.array([3.0, 0.0, 0.0]),
+        np.zeros(3),
+        np.zeros((5, 3)),
+        u_last=np.array([0.3, 0, 0]),
+        neighbours=blocker,
+    )
+    assert sol.success
+    after = np.hypot(*(blocker[0, :2] - sol.plan[0, :2]))
+    assert after >= settings.safety_distance - 1e-6
+
+
+def test_stability_bound_is_the_stage_cost_when_predictions_came_true(settings):
+    hard = NdmpcProblem(NdmpcSettings(**{**settings.__dict__, "stability": "hard"}))
+    d_ref = np.array([1.0, -1.0, 0.0])
+    leader = np.tile([0.2, 0.0, 0.0], (5, 1))
+    d0 = np.array([1.5, -1.2, 0.1])
+    first = hard.solve(d0, d_ref, leader)
+    d1 = first.prediction[1]  # the world did what was predicted
+    u0 = first.plan[0]
+    r = hard.stability_bound(d1, d_ref, u0, np.zeros(3), first.plan, first.prediction, leader)
+    stage = hard.displacement_cost(d1, d_ref) + 0.4 * u0 @ u0 + 1.0 * u0 @ u0
+    assert r == pytest.approx(stage, rel=1e-9)
+    # and the shifted plan's tail meets (20) at that bound, so the hard problem is feasible
+    assert hard.min_terminal_stage(d1, d_ref, leader, first.plan) <= r
+    second = hard.solve(d1, d_ref, leader, prev_plan=first.plan, u_last=u0, r_k=r)
+    assert second.success
+    assert hard.terminal_stage(second.plan, d1, d_ref, leader, first.plan) <= r + 1e-6

@@ -1,0 +1,58 @@
+"""CFAULT: detection of communication faults (paper §4.3).
+
+Sample time: one formation sample. Input: the delivery record of LANCOM (last sample heard from
+each vehicle) and the self-test of the own modem. Output: vehicles declared in communication fault.
+
+A vehicle is declared in communication fault when more than p of its broadcasts are missing;
+during up to p missing broadcasts its followers keep using its last prediction. A vehicle whose own
+modem fails knows it at once and declares itself at the same sample as the others will.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class CommFaultDetector:
+    """CFAULT of one agent.
+
+    Parameters
+    ----------
+    own : int
+        This agent's vehicle index.
+    horizon : int
+        p: the number of missing broadcasts tolerated.
+    delay : int
+        tau: samples from a broadcast to its delivery.
+    """
+
+    own: int
+    horizon: int
+    delay: int
+    declared: dict[int, int] = field(default_factory=dict)  # vehicle -> first silent sample
+    own_failed_since: int | None = None
+
+    def silence(self, k: int, last_heard: int) -> int:
+        """Broadcasts missing at sample k from a vehicle last heard at ``last_heard``."""
+        return (k - self.delay) - last_heard
+
+    def update(self, k: int, last_heard: dict[int, int], others: list[int], own_modem_ok: bool):
+        """Declare new communication faults at sample ``k``; return the newly declared vehicles."""
+        if own_modem_ok:
+            self.own_failed_since = None
+        elif self.own_failed_since is None:
+            self.own_failed_since = k
+        new = []
+        for j in others:
+            if j == self.own:
+                heard = (self.own_failed_since - 1) if self.own_failed_since is not None else k
+            else:
+                heard = last_heard.get(j, -1)
+            if self.silence(k, heard) > self.horizon:
+                if j not in self.declared:
+                    self.declared[j] = heard + 1
+                    new.append(j)
+            else:
+                self.declared.pop(j, None)
+        return new

@@ -1,0 +1,49 @@
+"""ESCAPE: an unrecoverably faulty vehicle leaves the formation (paper §4.3).
+
+Sample time: one formation sample. Input: the relative positions of the other vehicles (sensors).
+Output: the escape control and whether the vehicle is clear of the fleet.
+
+The vehicle turns away from the centroid of the others and leaves at the escape speed, within
+the same bounds and increment bounds as the ND-MPC. Its low-level control has failed, so the
+manoeuvre is flown by the vehicle's emergency system (on a glider: the emergency ascent); on the
+kinematic plant it is this retreat. Once it is ``clear_distance`` from every vehicle it says so and
+is dropped from the hierarchy graph.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from controllers.ndmpc import NdmpcSettings
+from uuvsim.kinematics import wrap_angle
+
+
+class EscapeManoeuvre:
+    """ESCAPE of one agent."""
+
+    def __init__(self, settings: NdmpcSettings, clear_distance: float, speed: float | None):
+        self.settings = settings
+        self.clear_distance = clear_distance
+        self.speed = settings.v_max if speed is None else speed
+
+    def step(self, neighbours: np.ndarray, u_last: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Escape control for this sample and whether the vehicle is already clear.
+
+        Parameters
+        ----------
+        neighbours : ndarray (q, 2)
+            The other vehicles' (x, y) in this vehicle's frame.
+        u_last : ndarray (3,)
+            The control applied last sample.
+        """
+        s = self.settings
+        if len(neighbours) == 0:
+            return np.clip(u_last, s.lower, s.upper), True
+        dist = np.linalg.norm(neighbours, axis=1)
+        clear = bool(dist.min() >= self.clear_distance)
+        away = -neighbours.mean(axis=0)
+        bearing = float(wrap_angle(np.arctan2(away[1], away[0])))
+        target = np.array([self.speed if abs(bearing) < np.pi / 2 else 0.0, 0.0, bearing])
+        target = np.clip(target, s.lower, s.upper)
+        step = np.clip(target - u_last, -s.max_increment, s.max_increment)
+        return np.clip(u_last + step, s.lower, s.upper), clear

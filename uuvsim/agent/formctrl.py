@@ -1,0 +1,167 @@
+"""FORMCTRL: faultless formation control by the ND-MPC (paper §4.2).
+
+Sample time: one formation sample. Inputs: the displacement of the own leader (from the sensors),
+the leader's predicted controls (from LANCOM, one sample old; for the main leader, V0's controls
+from the mission), the positions of the neighbours, the own previous plan. Outputs: the control
+u_k to apply and the plan to broadcast to the followers.
+
+A solve can fail (IPOPT gives up, or the collision constraint cannot be met). The agent then
+applies the next control of its previous plan, shifted by one sample: that plan met every bound and
+increment bound when it was computed, so the fallback stays within them. With no previous plan it
+brakes at the increment bounds. Failures and fallbacks are counted.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers.ndmpc import NO_STABILITY_BOUND, NdmpcProblem, NdmpcSettings, NdmpcSolution
+
+STABILITY_SLACK_TOL = 1e-6  # slack above which the soft stability constraint counts as relaxed
+
+
+@dataclass
+class FormctrlStats:
+    """Counters of one agent's FORMCTRL."""
+
+    solves: int = 0
+    failures: int = 0
+    fallbacks: int = 0
+    stability_relaxed: int = 0
+    solve_ms: list[float] = field(default_factory=list)
+
+
+class FormationController:
+    """FORMCTRL of one agent: the ND-MPC with its memory and its fallback.
+
+    Parameters
+    ----------
+    settings : NdmpcSettings
+        The ND-MPC settings; ``settings.stability`` chooses how (20) is treated:
+        ``"hard"`` enforces it whenever it can be met and otherwise solves without it (counted as
+        ``stability_relaxed``), ``"soft"`` penalises its violation, ``"off"`` leaves it out.
+    relaxed : NdmpcProblem, optional
+        The problem without the stability constraint (built here if not given).
+    constrained : NdmpcProblem, optional
+        The problem with it, for ``"hard"`` and ``"soft"`` (built here if not given).
+    """
+
+    def __init__(
+        self,
+        settings: NdmpcSettings,
+        relaxed: NdmpcProblem | None = None,
+        constrained: NdmpcProblem | None = None,
+    ):
+        self.settings = settings
+        self.mode = settings.stability
+        self.relaxed = relaxed or NdmpcProblem(dataclasses.replace(settings, stability="off"))
+        self.constrained = None
+        if self.mode != "off":
+            self.constrained = constrained or NdmpcProblem(settings)
+        self.p = settings.horizon
+        self.stats = FormctrlStats()
+        self.plan: np.ndarray | None = None  # last plan, for k-1 ... k+p-2 at the next sample
+        self._prediction: np.ndarray | None = None
+        self._context = None  # (leader, d_ref) the plan was made for
+        self._stable_ok = False
+        self.u_last = np.zeros(3)
+        self.u_before_last = np.zeros(3)
+
+    def note_applied(self, u: np.ndarray) -> None:
+        """Record the control actually applied this sample (it may differ when LOWCTRL failed)."""
+        self.u_before_last, self.u_last = self.u_last, np.asarray(u, float)
+
+    def forget_plan(self) -> None:
+        """Drop the plan (after a fault stopped the vehicle the plan no longer describes it)."""
+        self.plan, self._prediction, self._stable_ok = None, None, False
+
+    def step(
+        self,
+        leader: int,
+        d: np.ndarray,
+        d_ref: np.ndarray,
+        leader_plan: np.ndarray,
+        neighbours: np.ndarray,
+        neighbour_plans: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Compute the control for this sample.
+
+        Returns
+        -------
+        u : ndarray (3,)
+            The control to apply now.
+        plan : ndarray (p, 3)
+            The predicted controls to broadcast (u first).
+        """
+        context = (leader, tuple(np.round(d_ref, 9)))
+        r_k = NO_STABILITY_BOUND
+        if (
+            self.constrained is not None
+            and self._stable_ok
+            and self.plan is not None
+            and context == self._context
+        ):
+            r_k = self.constrained.stability_bound(
+                d, d_ref, self.u_last, self.u_before_last, self.plan, self._prediction, leader_plan
+            )
+        self._context = context
+        sol = self._solve(d, d_ref, leader_plan, r_k, neighbours, neighbour_plans)
+        self.stats.solves += 1
+        if sol.success and np.all(np.isfinite(sol.plan)):
+            self.plan, self._prediction, self._stable_ok = sol.plan, sol.prediction, True
+            return sol.plan[0].copy(), sol.plan.copy()
+        self.stats.failures += 1
+        self.stats.fallbacks += 1
+        self._stable_ok = False
+        if self.plan is not None:
+            self.plan = np.vstack([self.plan[1:], self.plan[-1:]])
+        else:
+            self.plan = np.tile(self._brake(), (self.p, 1))
+        self._prediction = None
+        return self.plan[0].copy(), self.plan.copy()
+
+    def _solve(self, d, d_ref, leader_plan, r_k, neighbours, neighbour_plans) -> NdmpcSolution:
+        kwargs = dict(
+            prev_plan=self.plan,
+            u_last=self.u_last,
+            neighbours=neighbours,
+            neighbour_plans=neighbour_plans,
+        )
+        if self.mode == "soft" and r_k != NO_STABILITY_BOUND:
+            sol = self.constrained.solve(d, d_ref, leader_plan, r_k=r_k, **kwargs)
+            if sol.stability_violation > STABILITY_SLACK_TOL:
+                self.stats.stability_relaxed += 1
+            self.stats.solve_ms.append(sol.solve_ms)
+            return sol
+        # The relaxed optimum first: if it already meets (20) it is the constrained optimum too.
+        sol = self.relaxed.solve(d, d_ref, leader_plan, **kwargs)
+        elapsed = sol.solve_ms
+        if self.mode == "hard" and r_k != NO_STABILITY_BOUND and sol.success:
+            prev = self.plan
+            if self.constrained.terminal_stage(sol.plan, d, d_ref, leader_plan, prev) > r_k:
+                t0 = time.perf_counter()
+                feasible = self.constrained.min_terminal_stage(d, d_ref, leader_plan, prev) <= r_k
+                elapsed += 1e3 * (time.perf_counter() - t0)
+                hard = None
+                if feasible:
+                    hard = self.constrained.solve(
+                        d, d_ref, leader_plan, r_k=r_k, warm_start=sol.plan, **kwargs
+                    )
+                    elapsed += hard.solve_ms
+                if hard is not None and hard.success:
+                    sol = hard
+                else:
+                    self.stats.stability_relaxed += 1
+        self.stats.solve_ms.append(elapsed)
+        return sol
+
+    def _brake(self) -> np.ndarray:
+        """Slow down and stop turning as fast as the increment bounds allow."""
+        s = self.settings
+        target = np.clip(np.zeros(3), s.lower, s.upper)
+        step = np.clip(target - self.u_last, -s.max_increment, s.max_increment)
+        return np.clip(self.u_last + step, s.lower, s.upper)

@@ -1,0 +1,10 @@
+"""Sub-commands of the ``uuvsim`` CLI.
+
+Each module here exposes ``HELP`` (one line), ``add_arguments(parser)`` and ``run(args) -> int``.
+Modules keep their heavy imports inside ``run`` so that ``uuvsim --help`` stays fast.
+"""
+
+#: Sub-command name -> module under ``uuvsim.commands``.
+COMMANDS = {
+    "run": "run",
+}

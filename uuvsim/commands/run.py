@@ -1,0 +1,91 @@
+"""``uuvsim run``: run a scenario headless and write metrics, the NetCDF log and plots."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+HELP = "run a scenario headless and write metrics.json, trajectory.nc and plots"
+
+
+def add_arguments(parser) -> None:
+    """Add this command's arguments to ``parser``."""
+    parser.add_argument(
+        "scenario",
+        nargs="?",
+        default=None,
+        help="scenario file, or the name of one in scenarios/ (default: paper_sect5)",
+    )
+    parser.add_argument("--out", default="out", help="output folder (default: out)")
+    parser.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario value by dotted path, e.g. faults.f1.enabled=false",
+    )
+    parser.add_argument("--no-plot", action="store_true", help="skip the plots")
+    parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+
+
+def run(args) -> int:
+    """Run the command."""
+    from tqdm import tqdm
+
+    from uuvsim.errors import SimulationError
+    from uuvsim.report import write_outputs
+    from uuvsim.scenario import load_scenario, scenario_path
+    from uuvsim.simulation import Simulation
+
+    overrides = list(args.overrides)
+    if args.seed is not None:
+        overrides.append(f"seed={args.seed}")
+    scenario = load_scenario(scenario_path(args.scenario), overrides)
+    out = Path(args.out)
+    sim = Simulation(scenario)
+    bar = tqdm(
+        total=scenario.mission.samples,
+        desc=scenario.name,
+        unit="sample",
+        disable=args.quiet or not sys.stderr.isatty(),
+    )
+    try:
+        result = sim.run(progress=lambda k: bar.update(1))
+    except SimulationError:
+        if sim.partial_result is not None:
+            write_outputs(sim.partial_result, out, plot=False)
+        raise
+    finally:
+        bar.close()
+    metrics = write_outputs(result, out, plot=not args.no_plot)
+    if not args.quiet:
+        print(_summary(metrics, out))
+    if result.interrupted:
+        print(f"uuvsim run: {result.interrupted}; partial log written to {out}", file=sys.stderr)
+        return 130
+    return 0
+
+
+def _summary(metrics: dict, out: Path) -> str:
+    lines = [
+        f"{metrics['scenario']}: {metrics['samples']} samples in {metrics['wall_s']:.2f} s wall",
+        f"  initial formation reached after {metrics['initial_settling_samples']} samples; "
+        f"min separation {metrics['min_separation']:.3f} (collision distance "
+        f"{metrics['collision_distance']})",
+    ]
+    for r in metrics["reconfigurations"]:
+        lines.append(
+            f"  k={r['k']}: {r['cause']} ({r['kind']} fault of {r['vehicle']}) -> slots "
+            f"{json.dumps(r['slots'])}; re-formed after {r['settling_samples']} samples"
+        )
+    mpc = metrics["mpc"]
+    lines.append(
+        f"  ND-MPC: {mpc['solves']} solves, median {mpc['median_ms']:.2f} ms, p99 "
+        f"{mpc['p99_ms']:.2f} ms, {mpc['failures']} failures, {mpc['stability_relaxed']} "
+        "samples with (20) relaxed"
+    )
+    lines.append(f"  wrote {out}/metrics.json, {out}/trajectory.nc, {out}/trajectories.png")
+    return "\n".join(lines)

@@ -1,0 +1,92 @@
+"""Fault injection: the scenario's faults switched on and off in the vehicles.
+
+This is the simulator's hand, not part of the architecture: it breaks a vehicle's LOWCTRL
+(a vehicle fault) or silences its modem (a communication fault). The agents must find out by
+themselves, through VFAULT's built-in test and CFAULT's silence count.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from uuvsim.agent.lowctrl import LowLevelFault
+
+
+@dataclass(frozen=True)
+class FaultSpec:
+    """One fault of the scenario, resolved to a vehicle index."""
+
+    name: str
+    kind: str
+    vehicle: int  # 1-based
+    start: int
+    duration: int | None
+    recoverable: bool
+
+    def active(self, k: int) -> bool:
+        """Whether the fault is on at sample ``k``."""
+        return k >= self.start and (self.duration is None or k < self.start + self.duration)
+
+    def as_dict(self, names: list[str]) -> dict:
+        """For metrics.json."""
+        return {
+            "name": self.name,
+            "kind": self.kind,
+            "vehicle": names[self.vehicle - 1],
+            "start": self.start,
+            "duration": self.duration,
+            "recoverable": self.recoverable,
+        }
+
+
+class FaultInjector:
+    """Switches the scenario's faults on and off at their samples."""
+
+    def __init__(self, specs: list[FaultSpec]):
+        self.specs = specs
+
+    @classmethod
+    def from_scenario(cls, scenario) -> FaultInjector:
+        """The enabled faults of ``scenario``."""
+        specs = [
+            FaultSpec(
+                name, f.kind, scenario.vehicle_index(f.vehicle), f.start, f.duration, f.recoverable
+            )
+            for name, f in sorted(scenario.faults.items())
+            if f.enabled
+        ]
+        return cls(specs)
+
+    def apply(self, k: int, agents, lan) -> None:
+        """Set every vehicle's LOWCTRL and modem for sample ``k``."""
+        for agent in agents:
+            vehicle_faults = [
+                f
+                for f in self.specs
+                if f.vehicle == agent.index and f.kind == "vehicle" and f.active(k)
+            ]
+            comm = any(
+                f.vehicle == agent.index and f.kind == "communication" and f.active(k)
+                for f in self.specs
+            )
+            agent.lowctrl.fault = (
+                LowLevelFault(all(f.recoverable for f in vehicle_faults))
+                if vehicle_faults
+                else None
+            )
+            lan.set_transmitter_failed(agent.index, comm)
+            agent.modem_ok = not comm
+
+    def fault_for(self, vehicle: int, k: int, kind: str) -> FaultSpec | None:
+        """The fault of ``kind`` on ``vehicle`` that was active most recently at or before ``k``."""
+        started = [
+            f for f in self.specs if f.vehicle == vehicle and f.kind == kind and f.start <= k
+        ]
+        return max(started, key=lambda f: f.start) if started else None
+
+    def truth_state(self, vehicle: int, k: int) -> str | None:
+        """'vehicle' or 'communication' if such a fault is on, else None (vehicle fault first)."""
+        kinds = {f.kind for f in self.specs if f.vehicle == vehicle and f.active(k)}
+        if "vehicle" in kinds:
+            return "vehicle"
+        return "communication" if kinds else None

@@ -1,0 +1,85 @@
+"""FTC: formation reconfiguration by the paper's two priority rules (§4.3).
+
+When the vehicle in slot s must be replaced, its substitute is one of the vehicles in s's child
+slots, chosen by
+
+1. fewer total followers (all occupied slots below the candidate) means higher priority;
+2. on a tie, the smaller pre-assigned sequence number (vehicle index) wins.
+
+The substitute moves up into s, its own slot is filled the same way from its children, and so on
+down the tree; the faulty vehicle takes the leaf slot left free at the end, so nobody depends on it.
+Every agent runs this same deterministic function on the same information, so the fleet agrees on
+the new assignment without a central coordinator.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Collection
+
+from uuvsim.formation import Assignment, FormationTree, slot_of
+
+
+def occupied_descendants(tree: FormationTree, assignment: Assignment, slot: int) -> int:
+    """Number of vehicles in the slots below ``slot`` (its total followers)."""
+    return sum(1 for s in tree.descendants(slot) if assignment.get(s) is not None)
+
+
+def substitute_slot(
+    tree: FormationTree, assignment: Assignment, slot: int, excluded: Collection[int] = ()
+) -> int | None:
+    """The child slot of ``slot`` whose vehicle replaces it, or None if no child can.
+
+    Vehicles in ``excluded`` (for example other faulty vehicles) are not candidates.
+    """
+    candidates = [
+        c
+        for c in tree.children(slot)
+        if assignment.get(c) is not None and assignment[c] not in excluded
+    ]
+    if not candidates:
+        return None
+    return min(candidates, key=lambda c: (occupied_descendants(tree, assignment, c), assignment[c]))
+
+
+def reassign(
+    tree: FormationTree, assignment: Assignment, faulty: int, excluded: Collection[int] = ()
+) -> dict[int, int | None]:
+    """New assignment after removing ``faulty`` from its slot by the two priority rules.
+
+    Parameters
+    ----------
+    tree : FormationTree
+        The formation shape.
+    assignment : mapping
+        Current slot -> vehicle (1-based) or None.
+    faulty : int
+        The vehicle to replace.
+    excluded : collection of int
+        Vehicles that may not be promoted (other vehicles in fault).
+
+    Returns
+    -------
+    dict
+        The new slot -> vehicle assignment; the faulty vehicle ends in the freed leaf slot. If the
+        faulty vehicle has no eligible child the assignment is returned unchanged.
+
+    Examples
+    --------
+    The paper's f2: V1 leads the wedge and fails; V2 and V3 tie on rule 1, rule 2 picks V2.
+
+    >>> from uuvsim.formation import Slot
+    >>> tree = FormationTree([Slot(1, 0, (0, 0, 0)), Slot(2, 1, (-1, 1, 0)),
+    ...     Slot(3, 1, (-1, -1, 0)), Slot(4, 2, (-1, 1, 0)), Slot(5, 3, (-1, -1, 0))])
+    >>> reassign(tree, {1: 1, 2: 2, 3: 3, 4: 4, 5: 5}, faulty=1)
+    {1: 2, 2: 4, 3: 3, 4: 1, 5: 5}
+    """
+    new = dict(assignment)
+    slot = slot_of(new, faulty)
+    if slot is None:
+        return new
+    excluded = set(excluded) | {faulty}
+    while (child := substitute_slot(tree, new, slot, excluded)) is not None:
+        new[slot] = new[child]
+        slot = child
+    new[slot] = faulty
+    return new

@@ -1,0 +1,55 @@
+"""The paper's kinematics: the discrete unicycle (eq. 2) and the formation vector model (eqs. 3-4).
+
+Controls are *normalised*: u = (v, s, w) is the surge, sway and yaw movement in one sample
+(a velocity times the sample time Ts), so q_{k+1} = q_k + T^{-1}(theta_k) u_k.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def rotation(alpha: float) -> np.ndarray:
+    """T(alpha): the world-to-body rotation of the paper, a 3x3 matrix acting on (x, y, theta)."""
+    c, s = np.cos(alpha), np.sin(alpha)
+    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def wrap_angle(angle):
+    """Wrap an angle (or an array of angles) to [-pi, pi)."""
+    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def unicycle_step(q: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """One step of eq. (2): q_{k+1} = q_k + T^{-1}(theta_k) u_k.
+
+    Parameters
+    ----------
+    q : array_like, shape (3,)
+        Configuration (x, y, theta).
+    u : array_like, shape (3,)
+        Normalised controls (v, s, w) for one sample.
+
+    Examples
+    --------
+    >>> unicycle_step(np.zeros(3), np.array([1.0, 0.0, 0.5]))
+    array([1. , 0. , 0.5])
+    """
+    return np.asarray(q, float) + rotation(q[2]).T @ np.asarray(u, float)
+
+
+def displacement(q_other: np.ndarray, q_self: np.ndarray) -> np.ndarray:
+    """d^{ji} = T(theta^i)(q^j - q^i): vehicle j's configuration seen from vehicle i's frame."""
+    d = rotation(q_self[2]) @ (np.asarray(q_other, float) - np.asarray(q_self, float))
+    d[2] = wrap_angle(d[2])
+    return d
+
+
+def formation_step(d: np.ndarray, u_self: np.ndarray, u_leader: np.ndarray) -> np.ndarray:
+    """One step of the formation vector model, eqs. (3)-(4).
+
+    d_{k+1} = T(w^i) d_k - T(w^i) u^i_k + T(w^i) T^{-1}(theta^{ji}_k) u^j_k, where i is the follower
+    (``u_self``), j its leader (``u_leader``) and d = d^{ji} the leader seen from the follower.
+    """
+    t_w = rotation(u_self[2])
+    return t_w @ (np.asarray(d, float) - u_self + rotation(d[2]).T @ u_leader)

@@ -1,0 +1,119 @@
+"""The run's record: per-sample truth, controls, slots, errors and fault states, and its NetCDF log.
+
+The log follows CF conventions where they apply (``standard_name``, ``units``, ``flag_values``),
+with dimensions ``sample`` and ``vehicle`` and time in seconds.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from uuvsim.agent.module import AgentStatus
+
+FAULT_STATE_FLAGS = " ".join(s.name.lower() for s in AgentStatus)
+
+
+class RunRecord:
+    """Arrays of a run, filled sample by sample (formation units inside, SI in the log)."""
+
+    def __init__(self, names: list[str], samples: int):
+        n = len(names)
+        self.names = list(names)
+        self.capacity = samples
+        self.samples = 0
+        shape = (samples, n)
+        self.q = np.full((samples, n, 3), np.nan)
+        self.u = np.full((samples, n, 3), np.nan)
+        self.setpoint = np.full((samples, n, 3), np.nan)
+        self.slot = np.zeros(shape, dtype=np.int32)
+        self.leader = np.full(shape, -1, dtype=np.int32)
+        self.error = np.full(shape, np.nan)
+        self.fault_state = np.zeros(shape, dtype=np.int8)
+        self.injected = np.zeros(shape, dtype=np.int8)  # 0 none, 1 communication, 2 vehicle
+
+    def add(self, k: int, q, u, setpoint, slot, leader, error, fault_state, injected) -> None:
+        """Store sample ``k``."""
+        self.q[k], self.u[k], self.setpoint[k] = q, u, setpoint
+        self.slot[k], self.leader[k], self.error[k] = slot, leader, error
+        self.fault_state[k], self.injected[k] = fault_state, injected
+        self.samples = k + 1
+
+    def to_dataset(self, length_m: float, sample_s: float, attrs: dict):
+        """The record as an ``xarray.Dataset`` in SI units."""
+        import xarray as xr
+
+        m = self.samples
+        sample = np.arange(m)
+        per = ("sample", "vehicle")
+        lin = length_m / sample_s
+
+        def var(data, units, long_name, **extra):
+            return (per, data[:m], {"units": units, "long_name": long_name, **extra})
+
+        ds = xr.Dataset(
+            {
+                "x": var(
+                    self.q[..., 0] * length_m, "m", "true easting", standard_name="platform_x"
+                ),
+                "y": var(
+                    self.q[..., 1] * length_m, "m", "true northing", standard_name="platform_y"
+                ),
+                "theta": var(self.q[..., 2], "rad", "true heading, from east, counter-clockwise"),
+                "v": var(self.u[..., 0] * lin, "m s-1", "applied surge speed"),
+                "s": var(self.u[..., 1] * lin, "m s-1", "applied sway speed"),
+                "w": var(self.u[..., 2] / sample_s, "rad s-1", "applied yaw rate"),
+                "v_setpoint": var(self.setpoint[..., 0] * lin, "m s-1", "FORMCTRL surge setpoint"),
+                "w_setpoint": var(
+                    self.setpoint[..., 2] / sample_s, "rad s-1", "FORMCTRL yaw-rate setpoint"
+                ),
+                "slot": var(self.slot, "1", "formation slot held (0: none)"),
+                "leader": var(
+                    self.leader, "1", "vehicle followed (1-based; 0: virtual vehicle V0; -1: none)"
+                ),
+                "formation_error": var(
+                    self.error * length_m,
+                    "m",
+                    "distance from the desired position relative to the leader",
+                ),
+                "fault_state": var(
+                    self.fault_state,
+                    "1",
+                    "agent state",
+                    flag_values=np.arange(len(AgentStatus), dtype=np.int8),
+                    flag_meanings=FAULT_STATE_FLAGS,
+                ),
+                "fault_injected": var(
+                    self.injected,
+                    "1",
+                    "fault injected by the scenario",
+                    flag_values=np.array([0, 1, 2], dtype=np.int8),
+                    flag_meanings="none communication vehicle",
+                ),
+            },
+            coords={
+                "sample": ("sample", sample, {"long_name": "formation sample k"}),
+                "vehicle": ("vehicle", np.array(self.names, dtype=object)),
+                "time": ("sample", sample * sample_s, {"units": "s", "standard_name": "time"}),
+            },
+            attrs={
+                "Conventions": "CF-1.10",
+                "length_unit_m": length_m,
+                "sample_time_s": sample_s,
+                "complete": int(self.samples == self.capacity),
+                **{
+                    k: (json.dumps(v) if isinstance(v, dict | list) else v)
+                    for k, v in attrs.items()
+                },
+            },
+        )
+        return ds
+
+    def write_netcdf(self, path: Path, length_m: float, sample_s: float, attrs: dict) -> None:
+        """Write the log to ``path`` (through a temporary file, so a crash leaves no half file)."""
+        path = Path(path)
+        tmp = path.with_suffix(path.suffix + ".part")
+        self.to_dataset(length_m, sample_s, attrs).to_netcdf(tmp, engine="netcdf4")
+        tmp.replace(path)

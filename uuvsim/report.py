@@ -1,0 +1,143 @@
+"""What a run writes: ``metrics.json``, the NetCDF log and the Fig. 6-style plot."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from uuvsim.agent.module import AgentStatus
+from uuvsim.formation import graph_matrices
+from uuvsim.metrics import min_separation, settling_samples, solve_time_stats
+from uuvsim.simulation import RunResult
+
+log = logging.getLogger(__name__)
+
+LOG_NAME = "trajectory.nc"
+METRICS_NAME = "metrics.json"
+PLOT_NAME = "trajectories.png"
+
+
+def settling_mask(result: RunResult) -> np.ndarray:
+    """Errors that count for settling: followers (not the main leader) not in fault."""
+    rec = result.record
+    m = rec.samples
+    return (rec.fault_state[:m] == AgentStatus.NORMAL) & (rec.leader[:m] > 0)
+
+
+def compute_metrics(result: RunResult) -> dict:
+    """The summary of a run as a JSON-ready dict (see the README for every field)."""
+    sc, rec = result.scenario, result.record
+    m = rec.samples
+    names = sc.vehicle_names
+    tol = sc.formation.tolerance
+    errors, mask = rec.error[:m], settling_mask(result)
+    faults = []
+    for spec in result.injector.specs:
+        entry = spec.as_dict(names)
+        entry["reconfigured"] = any(
+            r.vehicle == spec.vehicle and r.k >= spec.start and _cause(result, r) == spec.name
+            for r in result.reconfigurations
+        )
+        faults.append(entry)
+    reconfigs = []
+    for r in result.reconfigurations:
+        mats = graph_matrices(result.plan.tree, r.assignment, len(names)).as_lists()
+        reconfigs.append(
+            {
+                "k": r.k,
+                "cause": _cause(result, r),
+                "kind": r.kind,
+                "vehicle": names[r.vehicle - 1],
+                "slots": {str(s): (names[v - 1] if v else None) for s, v in r.assignment.items()},
+                **mats,
+                "agreed": r.agreed,
+                "settling_samples": settling_samples(errors, mask, r.k, tol),
+            }
+        )
+    recoveries = []
+    for spec in result.injector.specs:
+        recovers = spec.recoverable and spec.duration is not None
+        if spec.kind == "vehicle" and recovers and spec.start + spec.duration < m:
+            k_rec = spec.start + spec.duration
+            own = np.zeros_like(mask)
+            own[:, spec.vehicle - 1] = mask[:, spec.vehicle - 1]
+            recoveries.append(
+                {
+                    "fault": spec.name,
+                    "vehicle": names[spec.vehicle - 1],
+                    "k": k_rec,
+                    "settling_samples": settling_samples(errors, own, k_rec, tol),
+                }
+            )
+    stats = [a.formctrl.stats for a in result.agents]
+    solve_ms = [t for s in stats for t in s.solve_ms]
+    return {
+        "scenario": sc.name,
+        "plant": sc.plant.kind,
+        "samples": int(m),
+        "complete": result.interrupted is None,
+        "interrupted": result.interrupted,
+        "seed": sc.seed,
+        "wall_s": round(result.wall_s, 4),
+        "sample_time_s": result.units.sample_s,
+        "length_unit_m": result.units.length_m,
+        "formation_tolerance": tol,
+        "collision_distance": sc.mpc.collision_distance,
+        "min_separation": min_separation(rec.q[:m, :, 0], rec.q[:m, :, 1]),
+        "initial_settling_samples": settling_samples(errors, mask, 0, tol),
+        "max_formation_error_settled": _max_error_after(errors, mask, result),
+        "faults": faults,
+        "reconfigurations": reconfigs,
+        "recoveries": recoveries,
+        "drops": [{"k": d.k, "vehicle": names[d.vehicle - 1]} for d in result.drops],
+        "mpc": {
+            "solves": sum(s.solves for s in stats),
+            "failures": sum(s.failures for s in stats),
+            "fallbacks": sum(s.fallbacks for s in stats),
+            "stability_relaxed": sum(s.stability_relaxed for s in stats),
+            **solve_time_stats(solve_ms),
+        },
+        "lan": result.lan.stats.as_dict(),
+    }
+
+
+def _cause(result: RunResult, reconfig) -> str | None:
+    spec = result.injector.fault_for(reconfig.vehicle, reconfig.k, reconfig.kind)
+    return spec.name if spec else None
+
+
+def _max_error_after(errors, mask, result) -> float | None:
+    """Largest follower error once the initial formation was reached (NaN-safe)."""
+    start = settling_samples(errors, mask, 0, result.scenario.formation.tolerance)
+    if start is None:
+        return None
+    masked = np.where(mask[start:], errors[start:], 0.0)
+    return float(np.nanmax(masked)) if masked.size else None
+
+
+def write_outputs(result: RunResult, out_dir: Path, plot: bool = True) -> dict:
+    """Write ``metrics.json``, the NetCDF log and the plot into ``out_dir``; return the metrics."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    metrics = compute_metrics(result)
+    attrs = {
+        "title": f"uuvsim run of {result.scenario.name}",
+        "scenario": result.scenario.name,
+        "seed": result.scenario.seed,
+        "reconfigurations": metrics["reconfigurations"],
+        "complete_reason": result.interrupted or "",
+    }
+    result.record.write_netcdf(
+        out_dir / LOG_NAME, result.units.length_m, result.units.sample_s, attrs
+    )
+    tmp = out_dir / (METRICS_NAME + ".part")
+    tmp.write_text(json.dumps(metrics, indent=2) + "\n")
+    tmp.replace(out_dir / METRICS_NAME)
+    if plot and result.record.samples:
+        from uuvsim.plots import plot_trajectories
+
+        plot_trajectories(result, out_dir / PLOT_NAME)
+    return metrics
