@@ -7,4 +7,5 @@ Modules keep their heavy imports inside ``run`` so that ``uuvsim --help`` stays 
 #: Sub-command name -> module under ``uuvsim.commands``.
 COMMANDS = {
     "run": "run",
+    "glide": "glide",
 }

@@ -1,0 +1,183 @@
+"""The steady-glide experiment: fly one MuJoCo glider at a fixed pitch and buoyancy change.
+
+The buoyancy engine is set to the ballast, a PI controller holds the pitch with the moving
+mass, and the glide is read once it is steady. Sign convention: positive ballast is a climb,
+negative a dive; the pitch is given as a magnitude and takes the sign of the ballast (nose up
+to climb, down to dive). At zero ballast the pitch is held as given.
+
+Examples
+--------
+>>> result = fly_steady_glide(26.0, 230.0)  # doctest: +SKIP
+>>> round(result.horizontal_speed, 2)  # doctest: +SKIP
+0.31
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from uuvsim.currents import CurrentField
+from uuvsim.errors import UserError
+from uuvsim.plant.mujoco import MODELS, MujocoPlant
+
+CONTROL_PERIOD = 0.5  # s, sample time of the pitch controller
+WINDOW = 30.0  # s, length of the window that must be steady
+SPEED_TOL = 0.002  # m/s, allowed spread of the speed over the window
+PITCH_TOL = np.radians(0.2)  # rad, allowed pitch error over the window
+MAX_TIME = 900.0  # s, give up after this much simulated time
+START_DEPTH = 60.0  # m, for dives and level runs; climbs start at SEABED - START_DEPTH
+SEABED = 2000.0  # m, deep enough for any glide of MAX_TIME
+
+
+@dataclass
+class PitchController:
+    """PID control of pitch with the battery position (negative battery is nose up).
+
+    The derivative acts on the measured pitch, so a step of the target does not kick.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain [m/rad].
+    ki : float
+        Integral gain [m/(rad s)].
+    kd : float
+        Derivative gain [m s/rad]; damps the pendulum mode of the bottom-heavy hull.
+    travel : float
+        Battery travel limit [m]; the integrator stops at it (anti-windup).
+    """
+
+    kp: float = 0.03
+    ki: float = 0.004
+    kd: float = 0.1
+    travel: float = 0.025
+    _integral: float = 0.0
+    _last: float | None = None
+
+    def __call__(self, target: float, pitch: float, dt: float) -> float:
+        """Return the battery set-point [m] for a pitch ``target`` and measured ``pitch`` [rad]."""
+        error = target - pitch
+        rate = 0.0 if self._last is None else (pitch - self._last) / dt
+        self._last = pitch
+        u = -(self.kp * error + self.ki * (self._integral + error * dt)) + self.kd * rate
+        if abs(u) < self.travel:
+            self._integral += error * dt
+        return float(np.clip(u, -self.travel, self.travel))
+
+
+@dataclass(frozen=True)
+class GlideResult:
+    """Steady glide figures (through the water unless said otherwise).
+
+    Angles in degrees: pitch positive nose up, glide angle positive climbing, angle of attack
+    = pitch - glide angle. Speeds in m/s; vertical speed positive up.
+    """
+
+    pitch_deg: float
+    glide_angle_deg: float
+    aoa_deg: float
+    speed_through_water: float
+    horizontal_speed: float
+    vertical_speed: float
+    settle_s: float
+    ballast_cc: float
+    ground_velocity: tuple[float, float, float]  # m/s, over ground (x, y, z)
+
+    def to_dict(self) -> dict:
+        """Return the result as a plain dictionary (for JSON)."""
+        return asdict(self)
+
+
+def _target_pitch(pitch_deg: float, ballast_cc: float) -> float:
+    if ballast_cc == 0:
+        return np.radians(pitch_deg)
+    sign = np.sign(ballast_cc)
+    if pitch_deg < 0 < ballast_cc:
+        raise UserError(
+            f"pitch {pitch_deg} deg with ballast {ballast_cc} cc: a climb needs nose up; "
+            "give the pitch as a magnitude, the sign of the ballast picks climb or dive"
+        )
+    return sign * np.radians(abs(pitch_deg))
+
+
+def fly_steady_glide(
+    pitch_deg: float,
+    ballast_cc: float,
+    current: tuple[float, float] = (0.0, 0.0),
+    model: str = "slocum",
+    timestep: float = 0.05,
+    max_time: float = MAX_TIME,
+) -> GlideResult:
+    """Fly one glider until its glide is steady and return the figures.
+
+    Parameters
+    ----------
+    pitch_deg : float
+        Pitch to hold [deg]; see the module's sign convention.
+    ballast_cc : float
+        Buoyancy-engine volume change [cc], positive to climb.
+    current : (float, float)
+        Uniform current (east, north) [m/s].
+    model : str
+        Vehicle model name.
+    timestep : float
+        Physics time step [s].
+    max_time : float
+        Simulated time after which an unsteady glide is an error [s].
+
+    Returns
+    -------
+    GlideResult
+    """
+    limit = MODELS[model].pump_limit if model in MODELS else np.inf
+    if abs(ballast_cc) > limit:
+        raise UserError(f"ballast {ballast_cc} cc exceeds the {model} pump limit of ±{limit} cc")
+    if not 0 <= abs(pitch_deg) < 80:
+        raise UserError(f"pitch {pitch_deg} deg: expected a magnitude below 80 deg")
+    target = _target_pitch(pitch_deg, ballast_cc)
+    depth = SEABED - START_DEPTH if ballast_cc > 0 else START_DEPTH
+    field = CurrentField.from_config({"kind": "uniform", "u": current[0], "v": current[1]})
+    plant = MujocoPlant(
+        [("glider", model, 0.0, 0.0, 0.0, depth)], field, timestep=timestep, seabed_depth=SEABED
+    )
+    control = PitchController()
+    n_window = int(round(WINDOW / CONTROL_PERIOD))
+    log = []  # (time, pitch, speed, water velocity (3), position (3))
+    while plant.time < max_time:
+        s = plant.vehicle_state(0)
+        battery = control(target, s.pitch, CONTROL_PERIOD)
+        plant.set_command(0, [0.0, battery, ballast_cc])
+        plant.advance(CONTROL_PERIOD)
+        s = plant.vehicle_state(0)
+        log.append((s.time, s.pitch, s.speed_through_water, *s.velocity_water, *s.position))
+        if len(log) > n_window and abs(s.pump_cc - ballast_cc) < 1e-9:
+            w = np.array(log[-n_window - 1 :])
+            steady_speed = np.ptp(w[:, 2]) < SPEED_TOL
+            steady_pitch = np.max(np.abs(w[:, 1] - target)) < PITCH_TOL
+            if steady_speed and steady_pitch:
+                return _result(w, ballast_cc)
+    raise UserError(
+        f"glide at pitch {pitch_deg} deg and {ballast_cc} cc did not settle in {max_time} s"
+    )
+
+
+def _result(w: np.ndarray, ballast_cc: float) -> GlideResult:
+    """Figures averaged over the steady window ``w`` (rows of the experiment's log)."""
+    t, pitch, speed = w[:, 0], w[:, 1].mean(), w[:, 2].mean()
+    vx, vy, vz = w[:, 3:6].mean(axis=0)
+    horizontal = float(np.hypot(vx, vy))
+    glide = np.arctan2(vz, horizontal)
+    ground = (w[-1, 6:9] - w[0, 6:9]) / (t[-1] - t[0])
+    return GlideResult(
+        pitch_deg=float(np.degrees(pitch)),
+        glide_angle_deg=float(np.degrees(glide)),
+        aoa_deg=float(np.degrees(pitch - glide)),
+        speed_through_water=float(speed),
+        horizontal_speed=horizontal,
+        vertical_speed=float(vz),
+        settle_s=float(t[0]),
+        ballast_cc=float(ballast_cc),
+        ground_velocity=tuple(float(g) for g in ground),
+    )

@@ -1,0 +1,283 @@
+"""Hydrostatics and quasi-steady hydrodynamics of a Slocum-class glider.
+
+MuJoCo computes no buoyancy and its built-in fluid model is far from a glider's lift and drag
+(see ``models/slocum/README.md``), so the plant switches the built-in fluid forces off and
+applies the wrench computed here, from the velocity relative to the water.
+
+Lift and drag follow the Slocum flight model of Merckelbach et al. (2019) (Python package
+``gliderflight``)::
+
+    L = q S (a_h + a_w) alpha          D = q S (C_D0 + C_D1 alpha^2),   q = rho V^2 / 2
+
+split over three elements so that moments and rotational damping come out of the geometry, as in
+the Leonard-Graver model: the hull (lift a_h, parasitic drag C_D0, its share of induced drag) at
+the centre of buoyancy, the wings (a_w and their induced drag) at their aerodynamic centre, and
+the vertical fin with rudder (side force) at the tail. In a straight steady glide the fin carries
+no load and the sum is exactly the Merckelbach model, whose steady solution
+:func:`steady_glide` gives. Each element uses ``sin`` and ``cos`` of its incidence instead of the
+angle, which equals the published form at small angles and stays bounded in any flow (a glider
+at rest, sinking broadside, or backing).
+
+Added mass acts in two parts: its acceleration part goes into MuJoCo's joint ``armature`` (see
+:attr:`GliderHydro.added_mass`), its velocity part (the Munk moment and the Kirchhoff coupling
+force) is applied here. Linear rotational damping goes into the joint ``damping``, which the
+``implicitfast`` integrator treats implicitly.
+
+All vectors are in the body frame (x forward, y to port, z up, origin at the centre of
+buoyancy) unless said otherwise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import brentq
+
+RHO_SEAWATER = 1025.0  # kg/m^3, in-situ density of the default ocean
+GRAVITY = 9.81  # m/s^2, as MuJoCo's default gravity
+_V_EPS = 1e-4  # m/s, regularises the flow direction of a vehicle at rest
+
+
+def wing_lift_slope(aspect_ratio: float, sweep: float) -> float:
+    """Lift slope of a swept wing [1/rad], the parameterisation used by Merckelbach et al.
+
+    Parameters
+    ----------
+    aspect_ratio : float
+        Wing aspect ratio (span^2 / area).
+    sweep : float
+        Sweep angle of the wing [rad].
+
+    Returns
+    -------
+    float
+        ``2 pi A / (2 + sqrt(A^2 (1 + tan^2 sweep) + 4))``.
+
+    Examples
+    --------
+    >>> print(round(wing_lift_slope(7.0, np.radians(43.0)), 2))
+    3.73
+    """
+    return 2 * np.pi * aspect_ratio / (2 + np.sqrt(aspect_ratio**2 * (1 + np.tan(sweep) ** 2) + 4))
+
+
+@dataclass(frozen=True)
+class GliderHydro:
+    """Hydrodynamic and hydrostatic parameters of one glider model.
+
+    Coefficients are referenced to ``½ rho S V²`` with the reference area ``area``; positions
+    are in the body frame [m]. Defaults are the Slocum G2 values documented, with their
+    sources, in ``models/slocum/README.md``.
+    """
+
+    area: float = 0.1  # m^2, reference area S (Merckelbach et al. 2019)
+    cd0: float = 0.15  # -, parasitic drag coefficient (gliderflight reference value)
+    hull_lift_slope: float = 3.8  # 1/rad, a_h (gliderflight)
+    hull_induced_drag: float = 9.7  # 1/rad^2, hull share of C_D1 (gliderflight)
+    wing_aspect_ratio: float = 7.0  # -, (gliderflight)
+    wing_sweep: float = np.radians(43.0)  # rad, (gliderflight)
+    oswald: float = 0.8  # -, Oswald efficiency of the wings (gliderflight)
+    wing_pos: tuple[float, float, float] = (-0.30, 0.0, 0.0)  # m, wing aerodynamic centre
+    fin_area: float = 0.014  # m^2, vertical fin and rudder
+    fin_lift_slope: float = 2.6  # 1/rad, fin of effective aspect ratio 2 (hull as end plate)
+    fin_pos: tuple[float, float, float] = (-0.82, 0.0, 0.13)  # m, fin aerodynamic centre
+    rudder_effectiveness: float = 0.6  # -, fin incidence per rudder angle (flap theory)
+    pump_pos: tuple[float, float, float] = (0.50, 0.0, 0.0)  # m, external bladder (nose)
+    hull_radius: float = 0.11  # m, for the immersion fraction at the surface
+    # Added mass (surge, sway, heave) [kg] and added inertia (roll, pitch, yaw) [kg m^2]:
+    # slender-body and strip estimates, see README.
+    added_mass: tuple[float, float, float] = (2.0, 53.0, 61.0)
+    added_inertia: tuple[float, float, float] = (0.05, 10.6, 10.7)
+    # Linear rotational damping (roll, pitch, yaw) [N m s] beyond what the wing and fin
+    # produce through their lever arms: hull skin friction and roll damping of the wings.
+    rotational_damping: tuple[float, float, float] = (4.0, 2.0, 2.0)
+
+    @property
+    def wing_lift_slope(self) -> float:
+        """Wing lift slope a_w [1/rad]."""
+        return wing_lift_slope(self.wing_aspect_ratio, self.wing_sweep)
+
+    @property
+    def wing_induced_drag(self) -> float:
+        """Induced drag of the wings, a_w² / (pi e A) [1/rad²]."""
+        return self.wing_lift_slope**2 / (np.pi * self.oswald * self.wing_aspect_ratio)
+
+    @property
+    def fin_induced_drag(self) -> float:
+        """Induced drag of the fin [1/rad²], for an effective aspect ratio of 2."""
+        return self.fin_lift_slope**2 / (np.pi * self.oswald * 2.0)
+
+    @property
+    def lift_slope(self) -> float:
+        """Lift slope of the whole vehicle, a_h + a_w [1/rad]."""
+        return self.hull_lift_slope + self.wing_lift_slope
+
+    @property
+    def induced_drag(self) -> float:
+        """Induced drag of the whole vehicle, C_D1 [1/rad²]."""
+        return self.hull_induced_drag + self.wing_induced_drag
+
+
+SLOCUM = GliderHydro()
+
+
+def immersion(z: np.ndarray, radius: float) -> np.ndarray:
+    """Immersed fraction of a hull whose axis is at height ``z`` [m, 0 at the sea surface]."""
+    return np.clip(0.5 - np.asarray(z) / (2 * radius), 0.0, 1.0)
+
+
+def cross(a, b):
+    """Cross product of 3-vectors along the last axis (faster than ``np.cross`` for small n)."""
+    a, b = np.asarray(a), np.asarray(b)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def _surface_force(q_area, vhat, normal, lift_slope, induced_drag):
+    """Lift and induced drag of a thin surface with unit ``normal`` (n, 3) in flow ``vhat``."""
+    s = np.einsum("ni,ni->n", normal, vhat)[:, None]  # sine of the incidence
+    lift = -lift_slope * s * (normal - s * vhat)
+    drag = -induced_drag * s**2 * vhat
+    return q_area[:, None] * (lift + drag)
+
+
+def body_wrench(
+    p: GliderHydro,
+    v_body: np.ndarray,
+    omega_body: np.ndarray,
+    rudder: np.ndarray,
+    pump_volume: np.ndarray,
+    gravity_body: np.ndarray,
+    displaced_volume: float,
+    wet: np.ndarray,
+    rho: float = RHO_SEAWATER,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Hydrodynamic and hydrostatic wrench on ``n`` gliders, in their body frames.
+
+    Parameters
+    ----------
+    p : GliderHydro
+        Parameters of the glider model.
+    v_body : ndarray, shape (n, 3)
+        Velocity of the centre of buoyancy relative to the water [m/s].
+    omega_body : ndarray, shape (n, 3)
+        Angular velocity [rad/s].
+    rudder : ndarray, shape (n,)
+        Rudder angle [rad], positive turning to port.
+    pump_volume : ndarray, shape (n,)
+        Volume change of the buoyancy engine [m^3], positive more buoyant.
+    gravity_body : ndarray, shape (n, 3)
+        Unit vector of gravity (pointing down) in the body frame.
+    displaced_volume : float
+        Displaced volume at zero pump volume [m^3].
+    wet : ndarray, shape (n,)
+        Immersed fraction in [0, 1]; scales buoyancy and hydrodynamic forces.
+    rho : float
+        Water density [kg/m^3].
+
+    Returns
+    -------
+    force, torque : ndarray, shape (n, 3)
+        Force [N] and torque about the centre of buoyancy [N m], body frame.
+    """
+    n = v_body.shape[0]
+    ex = np.broadcast_to([1.0, 0.0, 0.0], (n, 3))
+    ez = np.broadcast_to([0.0, 0.0, 1.0], (n, 3))
+    wing_r = np.asarray(p.wing_pos)
+    fin_r = np.asarray(p.fin_pos)
+    pump_r = np.asarray(p.pump_pos)
+
+    def flow(r):
+        v = v_body + cross(omega_body, r)
+        speed = np.sqrt(np.einsum("ni,ni->n", v, v) + _V_EPS**2)
+        return v / speed[:, None], 0.5 * rho * speed**2 * wet
+
+    # Hull: axisymmetric, lift from the crossflow, parasitic drag plus its induced drag.
+    vhat, q = flow(np.zeros(3))
+    c = vhat[:, 0:1]  # cosine of the total incidence
+    hull = (q * p.area)[:, None] * (
+        p.hull_lift_slope * c * (ex - c * vhat)
+        - (p.cd0 + p.hull_induced_drag * (1.0 - c**2)) * vhat
+    )
+    # Wings: a thin surface with normal z at the wing aerodynamic centre.
+    vhat_w, q_w = flow(wing_r)
+    wing = _surface_force(q_w * p.area, vhat_w, ez, p.wing_lift_slope, p.wing_induced_drag)
+    # Fin and rudder: normal y turned by the effective rudder incidence (hinge axis -z).
+    delta = p.rudder_effectiveness * rudder
+    fin_n = np.stack([np.sin(delta), np.cos(delta), np.zeros(n)], axis=1)
+    vhat_f, q_f = flow(fin_r)
+    fin = _surface_force(q_f * p.fin_area, vhat_f, fin_n, p.fin_lift_slope, p.fin_induced_drag)
+
+    # Velocity part of the anisotropic added mass (Kirchhoff): the isotropic surge value is in
+    # MuJoCo's armature, the remainder gives the Munk moment P x v and coupling force P x omega.
+    m_extra = np.asarray(p.added_mass) - p.added_mass[0]
+    momentum = m_extra * v_body * wet[:, None]
+
+    # Buoyancy: the hull's displaced volume at the CB, the pump's volume at the nose bladder.
+    up = -gravity_body
+    hull_b = (rho * GRAVITY * displaced_volume * wet)[:, None] * up
+    pump_b = (rho * GRAVITY * pump_volume * wet)[:, None] * up
+
+    force = hull + wing + fin + hull_b + pump_b + cross(momentum, omega_body)
+    torque = (
+        cross(wing_r, wing) + cross(fin_r, fin) + cross(pump_r, pump_b) + cross(momentum, v_body)
+    )
+    return force, torque
+
+
+@dataclass(frozen=True)
+class SteadyGlide:
+    """Steady glide predicted by the Merckelbach model (angles in rad, speeds in m/s)."""
+
+    aoa: float  # rad, angle of attack magnitude
+    glide_angle: float  # rad, magnitude of the glide path angle below/above horizontal
+    speed: float  # m/s, speed through water
+
+    @property
+    def horizontal_speed(self) -> float:
+        """Horizontal speed through water [m/s]."""
+        return self.speed * np.cos(self.glide_angle)
+
+    @property
+    def vertical_speed(self) -> float:
+        """Magnitude of the vertical speed through water [m/s]."""
+        return self.speed * np.sin(self.glide_angle)
+
+
+def steady_glide(
+    p: GliderHydro, pitch: float, pump_volume: float, rho: float = RHO_SEAWATER
+) -> SteadyGlide:
+    """Solve the published steady-glide equations for a pitch and a buoyancy change.
+
+    The glide path is steeper than the pitch by the angle of attack:
+    ``tan(|pitch| + alpha) = (C_D0 + C_D1 alpha²) / (a alpha)`` and
+    ``rho g |dV| sin(glide) = q S (C_D0 + C_D1 alpha²)``.
+
+    Parameters
+    ----------
+    p : GliderHydro
+        Parameters of the glider model.
+    pitch : float
+        Pitch magnitude [rad], between 0 and pi/2.
+    pump_volume : float
+        Buoyancy change [m^3]; only its magnitude matters.
+    rho : float
+        Water density [kg/m^3].
+
+    Returns
+    -------
+    SteadyGlide
+    """
+    theta = abs(pitch)
+    a, cd0, cd1 = p.lift_slope, p.cd0, p.induced_drag
+
+    def residual(alpha):
+        return a * alpha * np.tan(theta + alpha) - (cd0 + cd1 * alpha**2)
+
+    alpha = brentq(residual, 1e-9, np.pi / 2 - theta - 1e-9)
+    glide = theta + alpha
+    cd = cd0 + cd1 * alpha**2
+    speed = np.sqrt(2 * GRAVITY * abs(pump_volume) * np.sin(glide) / (p.area * cd))
+    return SteadyGlide(aoa=alpha, glide_angle=glide, speed=float(speed))

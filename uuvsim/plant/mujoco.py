@@ -1,0 +1,393 @@
+"""The MuJoCo plant: a fleet of rigid-body gliders with buoyancy engine, moving mass and rudder.
+
+Each vehicle is one copy of its model's MJCF (``models/<model>/<model>.xml``) attached to the
+ocean of ``models/slocum/scene.xml`` under the prefix ``<name>/``. MuJoCo integrates the
+multibody dynamics (``implicitfast``); buoyancy and hydrodynamics come from
+:mod:`uuvsim.hydrodynamics`, computed from each vehicle's velocity relative to the current at
+its own position and applied as external forces before every physics step.
+
+Command vector of one vehicle (see :attr:`MujocoPlant.command_names`): rudder angle [rad]
+(positive turns to port, i.e. heading increases), battery (moving-mass) position [m] (positive
+forward, nose down), buoyancy-engine volume change [cc] (positive more buoyant: climb). The plant
+moves each actuator toward its command at the model's rate limit, within its travel.
+
+Examples
+--------
+>>> plant = MujocoPlant([("g0", "slocum", 0.0, 0.0, 0.0, 10.0)])
+>>> plant.set_command(0, [0.0, -0.01, 230.0])
+>>> plant.advance(1.0)
+>>> round(plant.time, 6)
+1.0
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from uuvsim.currents import CurrentField
+from uuvsim.errors import SimulationError, UserError
+from uuvsim.hydrodynamics import (
+    RHO_SEAWATER,
+    SLOCUM,
+    GliderHydro,
+    body_wrench,
+    cross,
+    immersion,
+)
+from uuvsim.plant.base import Plant
+from uuvsim.resources import data_dir
+
+OCEAN_SCENE = ("slocum", "scene.xml")  # models/ folder and file whose world is the arena
+ACTUATORS = ("rudder", "battery", "pump")  # order of the command vector
+CC = 1e-6  # m^3 per cubic centimetre
+
+
+@dataclass(frozen=True)
+class VehicleModel:
+    """A vehicle model: its MJCF, hydrodynamics and actuator rate limits."""
+
+    mjcf: str  # file under models/<name>/
+    hydro: GliderHydro
+    rudder_rate: float  # rad/s
+    battery_rate: float  # m/s
+    pump_rate: float  # cc/s
+    pump_limit: float  # cc, symmetric about neutral
+
+
+#: Vehicle models by the name a scenario gives.
+MODELS = {
+    "slocum": VehicleModel(
+        mjcf="slocum.xml",
+        hydro=SLOCUM,
+        rudder_rate=0.2,
+        battery_rate=0.005,
+        pump_rate=20.0,
+        pump_limit=500.0,
+    )
+}
+
+
+@dataclass(frozen=True)
+class VehicleSpec:
+    """Initial placement of one vehicle (SI, heading from x counter-clockwise, depth down)."""
+
+    name: str
+    model: str = "slocum"
+    x: float = 0.0
+    y: float = 0.0
+    heading: float = 0.0
+    depth: float = 0.0
+
+
+@dataclass(frozen=True)
+class VehicleState:
+    """True state of one vehicle, as a low-level controller or a sensor model needs it.
+
+    Vectors are 3-vectors in the world frame (x east, y north, z up) unless marked body frame
+    (x forward, y port, z up). Angles in rad; pitch positive nose up, roll positive starboard
+    down, heading from x counter-clockwise.
+    """
+
+    time: float  # s
+    position: np.ndarray  # m, centre of buoyancy
+    depth: float  # m, positive down
+    altitude: float  # m, above the seabed
+    roll: float  # rad
+    pitch: float  # rad
+    heading: float  # rad, in (-pi, pi]
+    yaw_rate: float  # rad/s, d(heading)/dt
+    angular_velocity: np.ndarray  # rad/s, body frame (p, q, r)
+    velocity_ground: np.ndarray  # m/s, over ground
+    velocity_water: np.ndarray  # m/s, through the water
+    velocity_body: np.ndarray  # m/s, through the water, body frame (u, v, w)
+    current: np.ndarray  # m/s, (u, v) at the vehicle
+    speed_through_water: float  # m/s
+    aoa: float  # rad, angle of attack, pitch minus flight-path angle
+    sideslip: float  # rad
+    rudder: float  # rad, actual
+    battery: float  # m, actual
+    pump_cc: float  # cc, actual
+    command: np.ndarray  # the held command (rudder rad, battery m, pump cc)
+    frozen: tuple[bool, bool, bool]  # per actuator, in command order
+
+
+def _rotation(quat: np.ndarray) -> np.ndarray:
+    """Rotation matrices (n, 3, 3), body to world, of unit quaternions (n, 4) w-first."""
+    w, x, y, z = quat.T
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
+
+
+def _vehicle_spec(model_name: str) -> mujoco.MjSpec:
+    if model_name not in MODELS:
+        known = ", ".join(sorted(MODELS))
+        raise UserError(f"unknown vehicle model '{model_name}'; known models: {known}")
+    spec = mujoco.MjSpec.from_file(str(data_dir("models") / model_name / MODELS[model_name].mjcf))
+    for key in list(spec.keys):
+        spec.delete(key)  # the plant sets each vehicle's initial state itself
+    spec.body("glider").pos = [0.0, 0.0, 0.0]
+    return spec
+
+
+def build_fleet_spec(
+    vehicles: Sequence[VehicleSpec], timestep: float, seabed_depth: float
+) -> mujoco.MjSpec:
+    """Assemble the ocean and one prefixed copy of each vehicle's MJCF into one spec."""
+    folder, scene = OCEAN_SCENE
+    arena = mujoco.MjSpec.from_file(str(data_dir("models") / folder / scene))
+    arena.delete(arena.body("glider"))  # keep the ocean, drop the scene's own vehicle
+    for key in list(arena.keys):
+        arena.delete(key)
+    arena.geom("seabed").pos = [0.0, 0.0, -seabed_depth]
+    for v in vehicles:
+        half = 0.5 * v.heading
+        frame = arena.worldbody.add_frame(
+            pos=[v.x, v.y, -v.depth], quat=[np.cos(half), 0.0, 0.0, np.sin(half)]
+        )
+        arena.attach(_vehicle_spec(v.model), frame=frame, prefix=f"{v.name}/")
+    # Options are set after attaching so that they never conflict with the vehicles' own.
+    arena.option.timestep = timestep
+    arena.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    arena.option.density = 0.0  # built-in fluid forces off: uuvsim.hydrodynamics applies them
+    arena.option.viscosity = 0.0
+    return arena
+
+
+class MujocoPlant(Plant):
+    """A fleet of MuJoCo gliders in an ocean with currents.
+
+    Parameters
+    ----------
+    vehicles : sequence of VehicleSpec or of tuples (name, model, x, y, heading, depth)
+        Initial placement [m, rad]; each vehicle starts level, neutrally buoyant and at rest
+        relative to the water.
+    current : CurrentField, optional
+        The ocean current; still water if None.
+    timestep : float
+        Physics time step [s].
+    seabed_depth : float
+        Depth of the flat seabed [m].
+    rho : float
+        Water density [kg/m^3].
+
+    Notes
+    -----
+    Sensor data (``sensor``) are those MuJoCo computed at the start of the last physics step.
+    """
+
+    command_names = ("rudder_angle [rad]", "battery_position [m]", "pump_volume [cc]")
+
+    def __init__(
+        self,
+        vehicles: Sequence[VehicleSpec | tuple],
+        current: CurrentField | None = None,
+        timestep: float = 0.02,
+        seabed_depth: float = 200.0,
+        rho: float = RHO_SEAWATER,
+    ):
+        specs = [v if isinstance(v, VehicleSpec) else VehicleSpec(*v) for v in vehicles]
+        names = [v.name for v in specs]
+        if len(set(names)) != len(names) or not all(names):
+            raise UserError(f"vehicle names must be unique and non-empty, got {names}")
+        super().__init__(names)
+        self.current = current or CurrentField()
+        self.rho = rho
+        self.seabed_depth = seabed_depth
+        self.model_names = [v.model for v in specs]
+        self.spec = build_fleet_spec(specs, timestep, seabed_depth)
+        self.model = self.spec.compile()
+        self.data = mujoco.MjData(self.model)
+        self._index(specs)
+        # Each vehicle starts at rest relative to the water, drifting with the local current.
+        pos, _ = self._pose()
+        cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], 0.0)
+        self.data.qvel[self._dadr] = cu
+        self.data.qvel[self._dadr + 1] = cv
+        mujoco.mj_forward(self.model, self.data)
+        self._t_target = 0.0
+
+    # -- construction ------------------------------------------------------------------------
+
+    def _index(self, specs):
+        m = self.model
+        n = len(specs)
+
+        def jid(i, joint):
+            return m.joint(f"{self.names[i]}/{joint}").id
+
+        self._body = np.array([m.body(f"{v.name}/glider").id for v in specs])
+        root = [jid(i, "root") for i in range(n)]
+        self._qadr = m.jnt_qposadr[root]
+        self._dadr = m.jnt_dofadr[root]
+        self._rudder_q = m.jnt_qposadr[[jid(i, "rudder") for i in range(n)]]
+        self._battery_q = m.jnt_qposadr[[jid(i, "battery") for i in range(n)]]
+        self._act = np.array(
+            [[m.actuator(f"{v.name}/{a}").id for a in ACTUATORS[:2]] for v in specs]
+        )
+        self._ipos = m.body_ipos[self._body].copy()  # hull CoM in body frame
+        models = [MODELS[v.model] for v in specs]
+        self._rate = np.array([[x.rudder_rate, x.battery_rate, x.pump_rate] for x in models])
+        pump = np.array([x.pump_limit for x in models])
+        self._lo = np.column_stack([m.actuator_ctrlrange[self._act, 0], -pump])
+        self._hi = np.column_stack([m.actuator_ctrlrange[self._act, 1], pump])
+        self._command = np.zeros((n, 3))
+        self._setpoint = np.zeros((n, 3))  # rate-limited set-points; pump column is the state
+        self._frozen = np.zeros((n, 3), bool)
+        self._volume = m.body_subtreemass[self._body] / self.rho  # m^3, neutral at zero pump
+        self._groups = {}
+        for i, v in enumerate(specs):
+            self._groups.setdefault(v.model, []).append(i)
+        self._groups = {k: np.array(g) for k, g in self._groups.items()}
+        for i, x in enumerate(models):
+            d = self._dadr[i]
+            m.dof_armature[d : d + 3] = x.hydro.added_mass[0]  # isotropic part, world frame
+            m.dof_armature[d + 3 : d + 6] = x.hydro.added_inertia  # body frame
+            m.dof_damping[d + 3 : d + 6] = x.hydro.rotational_damping
+
+    # -- Plant interface ---------------------------------------------------------------------
+
+    def poses(self) -> np.ndarray:
+        """Return the true horizontal poses, shape (n, 3): x [m], y [m], heading [rad]."""
+        pos, rot = self._pose()
+        return np.column_stack([pos[:, 0], pos[:, 1], np.arctan2(rot[:, 1, 0], rot[:, 0, 0])])
+
+    def depths(self) -> np.ndarray:
+        """Return the true depths of the centres of buoyancy, shape (n,) [m, positive down]."""
+        return -self.data.qpos[self._qadr + 2].copy()
+
+    def set_command(self, i: int, command) -> None:
+        """Hold ``command`` (rudder rad, battery m, pump cc) on vehicle ``i``, clipped to limits."""
+        c = np.asarray(command, float)
+        if c.shape != (3,) or not np.all(np.isfinite(c)):
+            raise ValueError(f"command of {self.names[i]} must be 3 finite numbers, got {command}")
+        self._command[i] = np.clip(c, self._lo[i], self._hi[i])
+
+    def advance(self, dt: float) -> None:
+        """Advance by ``dt`` seconds in physics steps; the clock never drifts from the sum."""
+        self._t_target += dt
+        steps = int(round((self._t_target - self.data.time) / self.model.opt.timestep))
+        for _ in range(steps):
+            self._step()
+        if not np.all(np.isfinite(self.data.qpos)) or not np.all(np.isfinite(self.data.qvel)):
+            raise SimulationError(f"MuJoCo plant state is not finite at t = {self.data.time} s")
+        self.time = self.data.time
+
+    # -- extra read-outs and fault hooks -----------------------------------------------------
+
+    def set_actuator_freeze(self, i: int, frozen: bool = True, actuators=ACTUATORS) -> None:
+        """Freeze (or release) actuators of vehicle ``i`` where they are, ignoring commands.
+
+        Parameters
+        ----------
+        i : int
+            Vehicle index.
+        frozen : bool
+            True to freeze, False to release.
+        actuators : iterable of str
+            Any of ``"rudder"``, ``"battery"``, ``"pump"``; all by default.
+        """
+        for a in actuators:
+            if a not in ACTUATORS:
+                raise ValueError(f"unknown actuator '{a}'; expected one of {ACTUATORS}")
+            self._frozen[i, ACTUATORS.index(a)] = frozen
+
+    def vehicle_state(self, i: int) -> VehicleState:
+        """Return the true state of vehicle ``i`` (see :class:`VehicleState`)."""
+        pos, rot = self._pose()
+        pos, rot = pos[i], rot[i]
+        d = self._dadr[i]
+        vg = self.data.qvel[d : d + 3].copy()
+        omega = self.data.qvel[d + 3 : d + 6].copy()
+        cu, cv = self.current.velocity(pos[0], pos[1], -pos[2], self.data.time)
+        current = np.array([float(cu), float(cv)])
+        vw = vg - np.array([current[0], current[1], 0.0])
+        vb = rot.T @ vw
+        speed = float(np.linalg.norm(vw))
+        w_world = rot @ omega
+        return VehicleState(
+            time=self.data.time,
+            position=pos.copy(),
+            depth=-pos[2],
+            altitude=pos[2] + self.seabed_depth,
+            roll=float(np.arctan2(rot[2, 1], rot[2, 2])),
+            pitch=float(np.arcsin(np.clip(rot[2, 0], -1, 1))),
+            heading=float(np.arctan2(rot[1, 0], rot[0, 0])),
+            yaw_rate=float(w_world[2]),
+            angular_velocity=omega,
+            velocity_ground=vg,
+            velocity_water=vw,
+            velocity_body=vb,
+            current=current,
+            speed_through_water=speed,
+            aoa=float(np.arctan2(-vb[2], vb[0])),
+            sideslip=float(np.arcsin(np.clip(vb[1] / max(speed, 1e-9), -1, 1))),
+            rudder=float(self.data.qpos[self._rudder_q[i]]),
+            battery=float(self.data.qpos[self._battery_q[i]]),
+            pump_cc=float(self._setpoint[i, 2]),
+            command=self._command[i].copy(),
+            frozen=tuple(bool(f) for f in self._frozen[i]),
+        )
+
+    def sensor(self, i: int, name: str) -> np.ndarray:
+        """Return the reading of MJCF sensor ``name`` (e.g. ``"imu_gyro"``) of vehicle ``i``."""
+        return self.data.sensor(f"{self.names[i]}/{name}").data.copy()
+
+    def body_id(self, i: int) -> int:
+        """MuJoCo id of vehicle ``i``'s hull body (for cameras and rendering)."""
+        return int(self._body[i])
+
+    # -- physics -----------------------------------------------------------------------------
+
+    def _pose(self):
+        q = self.data.qpos
+        pos = q[self._qadr[:, None] + np.arange(3)]
+        quat = q[self._qadr[:, None] + np.arange(3, 7)]
+        return pos, _rotation(quat / np.linalg.norm(quat, axis=1, keepdims=True))
+
+    def _step(self):
+        dt = self.model.opt.timestep
+        move = np.clip(self._command - self._setpoint, -self._rate * dt, self._rate * dt)
+        self._setpoint += np.where(self._frozen, 0.0, move)
+        self.data.ctrl[self._act] = self._setpoint[:, :2]
+        self._apply_forces()
+        mujoco.mj_step(self.model, self.data)
+
+    def _apply_forces(self):
+        d = self.data
+        pos, rot = self._pose()
+        vel = d.qvel[self._dadr[:, None] + np.arange(3)]
+        omega = d.qvel[self._dadr[:, None] + np.arange(3, 6)]
+        cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], d.time)
+        v_rel = vel - np.column_stack([cu, cv, np.zeros_like(cu)])
+        rot_t = np.swapaxes(rot, 1, 2)
+        v_body = np.einsum("nij,nj->ni", rot_t, v_rel)
+        g_body = -rot_t[:, :, 2]  # world -z in body frame
+        rudder = d.qpos[self._rudder_q]
+        for name, idx in self._groups.items():
+            hydro = MODELS[name].hydro
+            force_b, torque_b = body_wrench(
+                hydro,
+                v_body[idx],
+                omega[idx],
+                rudder[idx],
+                self._setpoint[idx, 2] * CC,
+                g_body[idx],
+                self._volume[idx],
+                immersion(pos[idx, 2], hydro.hull_radius),
+                self.rho,
+            )
+            # xfrc_applied acts at the hull's CoM: move the torque from the CB to it.
+            torque_b = torque_b - cross(self._ipos[idx], force_b)
+            r = rot[idx]
+            d.xfrc_applied[self._body[idx], :3] = np.einsum("nij,nj->ni", r, force_b)
+            d.xfrc_applied[self._body[idx], 3:] = np.einsum("nij,nj->ni", r, torque_b)
