@@ -14,8 +14,10 @@ move against the nearest vehicles, and the stability constraint (20)-(21) on the
 the shifted previous plan. The stability constraint can be hard, soft (an exact L1 penalty on its
 violation, so it holds whenever it can) or off.
 
-The problem is a CasADi ``nlpsol`` (IPOPT) with every changing quantity a parameter, so each
-sample costs one call and no rebuild.
+The problem is a CasADi ``nlpsol`` with every changing quantity a parameter, so each sample costs
+one call and no rebuild. ``settings.solver`` picks the backend: ``"ipopt"`` (IPOPT, the reference)
+or ``"sqp"`` (an SQP method compiled to C, with an IPOPT rescue; see
+:mod:`controllers.compiled_sqp`).
 """
 
 from __future__ import annotations
@@ -26,8 +28,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from controllers.compiled_sqp import CompiledSqp
+
 NO_NEIGHBOUR = 1.0e3  # formation units: where unused collision-constraint slots are parked
 NO_STABILITY_BOUND = 1.0e9  # r_k when the stability constraint does not apply this sample
+CLEARANCE_PENALTY = 1.0e2  # weight of the later-step clearance slack (formation units squared)
 
 
 @dataclass(frozen=True)
@@ -57,6 +62,7 @@ class NdmpcSettings:
     stability_penalty: float = 1.0e3
     neighbours: int = 4
     max_iter: int = 100
+    solver: str = "ipopt"  #: "ipopt", or "sqp" (compiled SQP, see controllers/compiled_sqp.py)
 
     @classmethod
     def from_scenario(cls, mpc) -> NdmpcSettings:
@@ -122,6 +128,8 @@ class NdmpcProblem:
     ----------
     settings : NdmpcSettings
         Horizon, bounds, weights, collision distance and solver options.
+    ipopt_options : dict, optional
+        Extra CasADi/IPOPT options for the IPOPT solves (the backend, or the fast backend's rescue).
 
     Examples
     --------
@@ -133,7 +141,7 @@ class NdmpcProblem:
     (True, True)
     """
 
-    def __init__(self, settings: NdmpcSettings):
+    def __init__(self, settings: NdmpcSettings, ipopt_options: dict | None = None):
         self.settings = s = settings
         p, m = s.horizon, s.neighbours
         self.p, self.m = p, m
@@ -146,9 +154,12 @@ class NdmpcProblem:
         u_last = ca.SX.sym("u_last", 3)  # control applied at k-1
         NB = ca.SX.sym("NB", 3, m)  # neighbours' configurations in own frame
         NBU = ca.SX.sym("NBU", 3 * p, m)  # neighbours' predicted controls (broadcast plans)
+        NBC = ca.SX.sym("NBC", m)  # squared first-move clearance per neighbour
+        NBW = ca.SX.sym("NBW", m)  # 1 where a neighbour's plan is fresh enough to plan round it
         r_k = ca.SX.sym("r_k", 1)  # stability bound (21)
+        clear = ca.SX.sym("clear", m)  # slack of the later-step clearances
         params = ca.vertcat(
-            d0, d_ref, ca.vec(UL), ca.vec(Uprev), u_last, ca.vec(NB), ca.vec(NBU), r_k
+            d0, d_ref, ca.vec(UL), ca.vec(Uprev), u_last, ca.vec(NB), ca.vec(NBU), NBC, NBW, r_k
         )
 
         def disp_cost(d):
@@ -172,22 +183,25 @@ class NdmpcProblem:
             ubg += list(inc)
             prev_u = u
         # (22): the first move keeps the safety distance from where each neighbour is now, which
-        # covers any move the neighbour makes meanwhile. Beyond the first move the neighbours are
-        # predicted with their broadcast plans, so that the plan steers around a stopped vehicle
-        # instead of running into (22) again at every sample.
+        # covers any move the neighbour makes meanwhile (a hard constraint; for a neighbour that is
+        # already closer, the first move may not bring it closer still, so the problem stays
+        # feasible). Beyond the first move the neighbours are predicted with their broadcast plans
+        # and the same distance is kept softly (an exact L1 penalty), so that the plan steers round
+        # a stopped vehicle instead of running into (22) again at every sample.
         safety = s.safety_distance
         for j in range(m):
-            g.append(ca.sumsqr(NB[:2, j] - U[:2, 0]) - safety**2)
+            g.append(ca.sumsqr(NB[:2, j] - U[:2, 0]) - NBC[j])
             lbg.append(0.0)
             ubg.append(ca.inf)
             dn = NB[:, j]
             for h in range(p - 1):
                 dn = _formation_step(dn, U[:, h], NBU[3 * h : 3 * h + 3, j])
                 nxt = _formation_step(dn, U[:, h + 1], NBU[3 * h + 3 : 3 * h + 6, j])
-                g.append(ca.sumsqr(nxt[:2]) - safety**2)
+                g.append(ca.sumsqr(nxt[:2]) - safety**2 + clear[j])
                 lbg.append(0.0)
                 ubg.append(ca.inf)
-        x = ca.vec(U)
+            cost += CLEARANCE_PENALTY * NBW[j] * clear[j]
+        x = ca.vertcat(ca.vec(U), clear)
         if s.stability != "off":
             # (20): terminal stage of the shifted previous plan completed by the new last control
             dc = d0
@@ -213,17 +227,19 @@ class NdmpcProblem:
             terminal_of_tail = ca.substitute(terminal, U[:, p - 1], u_tail)
             tail_params = ca.vertcat(d0, d_ref, ca.vec(UL), ca.vec(Uprev))
             self._terminal = ca.Function("terminal", [U, d0, d_ref, UL, Uprev], [terminal])
-            self._tail_solver = ca.nlpsol(
-                "terminal_min",
-                "ipopt",
-                {"x": u_tail, "p": tail_params, "f": terminal_of_tail},
-                {
-                    "print_time": False,
-                    "ipopt.print_level": 0,
-                    "ipopt.sb": "yes",
-                    "ipopt.max_iter": 50,
-                },
-            )
+            tail_nlp = {"x": u_tail, "p": tail_params, "f": terminal_of_tail}
+            tail_opts = {
+                "print_time": False,
+                "ipopt.print_level": 0,
+                "ipopt.sb": "yes",
+                "ipopt.max_iter": 50,
+            }
+            if s.solver == "sqp":
+                self._tail_solver = CompiledSqp(
+                    f"ndmpc_tail_p{p}", tail_nlp, s.lower, s.upper, [], [], rescue_options=tail_opts
+                )
+            else:
+                self._tail_solver = ca.nlpsol("terminal_min", "ipopt", tail_nlp, tail_opts)
         nlp = {"x": x, "p": params, "f": cost, "g": ca.vertcat(*g)}
         opts = {
             "print_time": False,
@@ -233,11 +249,11 @@ class NdmpcProblem:
             "ipopt.tol": 1e-8,
             "ipopt.warm_start_init_point": "yes",
             "ipopt.mu_init": 1e-3,
+            **(ipopt_options or {}),
         }
-        self._solver = ca.nlpsol("ndmpc", "ipopt", nlp, opts)
         self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
-        lbx = np.tile(s.lower, p)
-        ubx = np.tile(s.upper, p)
+        lbx = np.concatenate([np.tile(s.lower, p), np.zeros(m)])
+        ubx = np.concatenate([np.tile(s.upper, p), np.full(m, np.inf)])
         if self._has_slack:
             lbx, ubx = np.append(lbx, 0.0), np.append(ubx, np.inf)
         self._lbx, self._ubx = lbx, ubx
@@ -245,6 +261,24 @@ class NdmpcProblem:
         D = [d0]
         for h in range(p):
             D.append(_formation_step(D[-1], U[:, h], UL[:, h]))
+        if s.solver == "sqp":
+            self._solver = None
+            self._fast = CompiledSqp(
+                f"ndmpc_{s.stability}_p{p}_m{m}",
+                nlp,
+                lbx,
+                ubx,
+                self._lbg,
+                self._ubg,
+                extras=[ca.horzcat(*D)],
+                # IPOPT relaxes bounds by 1e-8, which the L1 slacks turn into a cost error
+                rescue_options={**opts, "ipopt.bound_relax_factor": 0.0},
+            )
+        elif s.solver == "ipopt":
+            self._fast = None
+            self._solver = ca.nlpsol("ndmpc", "ipopt", nlp, opts)
+        else:
+            raise ValueError(f"unknown ND-MPC solver {s.solver!r}: expected 'ipopt' or 'sqp'")
         self._predict = ca.Function("predict", [d0, U, UL], [ca.horzcat(*D)])
         self._disp_cost = ca.Function("disp_cost", [d0, d_ref], [disp_cost(d0)])
 
@@ -258,6 +292,9 @@ class NdmpcProblem:
         If it exceeds r_k the stability constraint cannot be met this sample.
         """
         params = np.concatenate([d, d_ref, leader_plan.ravel(), prev_plan.ravel()])
+        if isinstance(self._tail_solver, CompiledSqp):
+            x0 = np.clip(prev_plan[-1], self.settings.lower, self.settings.upper)
+            return self._tail_solver.solve(x0, params).f
         out = self._tail_solver(
             x0=prev_plan[-1], p=params, lbx=self.settings.lower, ubx=self.settings.upper
         )
@@ -319,6 +356,7 @@ class NdmpcProblem:
         u_last: np.ndarray | None = None,
         neighbours: np.ndarray | None = None,
         neighbour_plans: np.ndarray | None = None,
+        neighbour_trust: np.ndarray | None = None,
         r_k: float = NO_STABILITY_BOUND,
         warm_start: np.ndarray | None = None,
     ) -> NdmpcSolution:
@@ -341,6 +379,9 @@ class NdmpcProblem:
             ``settings.neighbours`` enter the collision constraint.
         neighbour_plans : ndarray (q, p, 3), optional
             Their predicted controls for k ... k+p-1; default: they stay where they are.
+        neighbour_trust : ndarray (q,), optional
+            1 where a neighbour's predicted controls are fresh enough to plan round it beyond the
+            first move, 0 where they are not (then only (22) holds for it); default all 1.
         r_k : float
             The stability bound (21); the default switches the constraint off for this sample.
         warm_start : ndarray (p, 3), optional
@@ -353,6 +394,7 @@ class NdmpcProblem:
         nb = np.zeros((m, 3))
         nb[:, :2] = NO_NEIGHBOUR
         nbu = np.zeros((m, p, 3))
+        trust = np.zeros(m)
         if neighbours is not None and len(neighbours) and m:
             neighbours = np.asarray(neighbours, float)
             xy = neighbours[:, :2]
@@ -360,6 +402,10 @@ class NdmpcProblem:
             nb[: len(order)] = neighbours[order]
             if neighbour_plans is not None:
                 nbu[: len(order)] = np.asarray(neighbour_plans, float)[order]
+            given = np.ones(len(neighbours)) if neighbour_trust is None else neighbour_trust
+            trust[: len(order)] = np.asarray(given, float)[order]
+        safety = self.settings.safety_distance
+        first_move = np.minimum(safety, np.hypot(nb[:, 0], nb[:, 1]) * (1.0 - 1e-9)) ** 2
         params = np.concatenate(
             [
                 d,
@@ -369,29 +415,40 @@ class NdmpcProblem:
                 u_last,
                 nb.ravel(),
                 nbu.ravel(),
+                first_move,
+                trust,
                 [r_k],
             ]
         )
         if warm_start is None:
             warm_start = np.vstack([prev_plan[1:], prev_plan[-1:]])
         x0 = np.clip(warm_start.ravel(), self._lbx[: 3 * p], self._ubx[: 3 * p])
+        x0 = np.append(x0, np.zeros(m))
         if self._has_slack:
             x0 = np.append(x0, 0.0)
         t0 = time.perf_counter()
-        out = self._solver(
-            x0=x0, p=params, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg
-        )
-        solve_ms = 1e3 * (time.perf_counter() - t0)
-        stats = self._solver.stats()
-        xs = np.asarray(out["x"]).ravel()
+        if self._fast is not None:
+            outcome = self._fast.solve(x0, params)
+            solve_ms = 1e3 * (time.perf_counter() - t0)
+            xs, cost, success, status = outcome.x, outcome.f, outcome.success, outcome.status
+            prediction = outcome.extras[0].T
+        else:
+            out = self._solver(
+                x0=x0, p=params, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg
+            )
+            solve_ms = 1e3 * (time.perf_counter() - t0)
+            stats = self._solver.stats()
+            xs, cost = np.asarray(out["x"]).ravel(), float(out["f"])
+            success, status = bool(stats["success"]), str(stats["return_status"])
+            prediction = None
         plan = xs[: 3 * p].reshape(p, 3)
         slack = float(xs[-1]) if self._has_slack else 0.0
         return NdmpcSolution(
             plan=plan,
-            prediction=self.predict(d, plan, leader_plan),
-            cost=float(out["f"]),
-            success=bool(stats["success"]),
-            status=str(stats["return_status"]),
+            prediction=self.predict(d, plan, leader_plan) if prediction is None else prediction,
+            cost=cost,
+            success=success,
+            status=status,
             stability_violation=max(slack, 0.0),
             solve_ms=solve_ms,
         )

@@ -16,11 +16,12 @@ def test_prediction_reuse_during_a_short_silence():
     kn = FleetKnowledge(n_vehicles=3, horizon=5)
     kn.absorb([Prediction(2, 14, plan_from(14))])
     # nothing arrives at 16..19; at k the follower uses the plan made at 14, shifted by k - 14
+    cruise = plan_from(14)[-1] * [1, 1, 0]  # beyond the plan: its last speed, straight on
     for k in range(15, 19):
         got = kn.predicted_controls(2, k)
         np.testing.assert_allclose(got[0], plan_from(14)[k - 14])
-        np.testing.assert_allclose(got[-1], plan_from(14)[-1])  # padded with the last entry
-    np.testing.assert_allclose(kn.predicted_controls(2, 25), np.tile(plan_from(14)[-1], (5, 1)))
+        np.testing.assert_allclose(got[-1], cruise)
+    np.testing.assert_allclose(kn.predicted_controls(2, 25), np.tile(cruise, (5, 1)))
 
 
 def test_a_vehicle_in_fault_is_predicted_stopped_until_it_recovers():
@@ -43,7 +44,8 @@ def test_cfault_declares_after_more_than_p_missing_broadcasts():
         if det.update(k, last_heard, [1, 2], own_modem_ok=True):
             declared_at = k
             break
-    assert declared_at == 21  # six missing broadcasts (15..20) > p = 5
+    # six missing broadcasts (15..20) > p = 5, confirmed by the gossip one sample later
+    assert declared_at == 22
     assert det.declared == {2: 15}
 
 
@@ -56,7 +58,7 @@ def test_cfault_self_test_agrees_with_the_others():
         b = other.update(k, {2: k_fail - 1, 1: k - 1}, [1, 2], own_modem_ok=True)
         assert a == b
         if a:
-            assert k == k_fail + 6
+            assert k == k_fail + 7
             break
     assert silent.declared == other.declared == {2: k_fail}
 
@@ -72,6 +74,6 @@ def test_f1_is_tolerated_but_a_long_silence_reconfigures():
     )
     (rec,) = m["reconfigurations"]
     assert rec["kind"] == "communication" and rec["cause"] == "f1"
-    assert rec["k"] == 15 + 6
+    assert rec["k"] == 15 + 7
     assert rec["slots"]["2"] == "V4" and rec["slots"]["4"] == "V2"
     assert rec["agreed"]

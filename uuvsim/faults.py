@@ -57,8 +57,9 @@ class FaultInjector:
         ]
         return cls(specs)
 
-    def apply(self, k: int, agents, lan) -> None:
-        """Set every vehicle's LOWCTRL and modem for sample ``k``."""
+    def apply(self, k: int, agents, lan, plant=None) -> None:
+        """Set every vehicle's LOWCTRL, modem and (on the MuJoCo plant) actuators for ``k``."""
+        freeze = getattr(plant, "set_actuator_freeze", None)
         for agent in agents:
             vehicle_faults = [
                 f
@@ -76,6 +77,8 @@ class FaultInjector:
             )
             lan.set_transmitter_failed(agent.index, comm)
             agent.modem_ok = not comm
+            if freeze is not None:
+                freeze(agent.index - 1, bool(vehicle_faults))
 
     def fault_for(self, vehicle: int, k: int, kind: str) -> FaultSpec | None:
         """The fault of ``kind`` on ``vehicle`` that was active most recently at or before ``k``."""

@@ -97,6 +97,13 @@ class FormationTree:
         """Desired (x, y, theta) of ``slot`` in its parent's frame."""
         return np.array(self.slots[slot].offset, dtype=float)
 
+    def scaled(self, factor: float) -> FormationTree:
+        """The same shape with every offset's position scaled by ``factor`` (a TASK change)."""
+        return FormationTree(
+            Slot(s.id, s.parent, (s.offset[0] * factor, s.offset[1] * factor, s.offset[2]))
+            for s in self.slots.values()
+        )
+
     def world_offsets(self) -> dict[int, np.ndarray]:
         """Position of every slot relative to the root slot, in the root's frame (x, y)."""
         pos = {self.root: np.zeros(3)}

@@ -1,15 +1,19 @@
-"""LANCOM, first version: a broadcast network that delivers every message tau samples later.
+"""LANCOM: the broadcast network between the agents, over an ideal or an acoustic channel.
 
 Every transmission is a broadcast (an acoustic modem is heard by all); each agent keeps what it
-needs. A vehicle whose modem has failed transmits nothing. The LAN counts messages sent, the
-deliveries (one per receiver) and the bytes sent.
+needs. A vehicle whose modem has failed transmits nothing. The channel decides for each receiver
+whether and when a message arrives (:mod:`uuvsim.acoustic`). Each agent also gets its own
+broadcasts back (it knows what it sent). The LAN counts messages, deliveries, losses and bytes.
 """
 
 from __future__ import annotations
 
 from collections import defaultdict
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+import numpy as np
+
+from uuvsim.acoustic import IdealChannel
 from uuvsim.messages import Message
 
 
@@ -18,35 +22,50 @@ class LanStats:
     """What crossed the LAN."""
 
     messages_sent: int = 0
-    messages_delivered: int = 0
+    messages_delivered: int = 0  # one per receiver that got it (own copies not counted)
+    messages_lost: int = 0  # one per receiver that did not
+    messages_over_budget: int = 0  # did not fit in the sender's slot, not sent
     bytes_sent: int = 0
+    bytes_by_sender: dict[int, int] = field(default_factory=lambda: defaultdict(int))
 
-    def as_dict(self) -> dict:
-        """The counters as a dict (for metrics.json)."""
-        return dict(vars(self))
+    def as_dict(self, n_vehicles: int, samples: int, capacity: float | None) -> dict:
+        """The counters for metrics.json, with bytes per agent per sample against capacity."""
+        per_agent = [
+            self.bytes_by_sender.get(i, 0) / max(samples, 1) for i in range(1, n_vehicles + 1)
+        ]
+        return {
+            "messages_sent": self.messages_sent,
+            "messages_delivered": self.messages_delivered,
+            "messages_lost": self.messages_lost,
+            "messages_over_budget": self.messages_over_budget,
+            "bytes_sent": self.bytes_sent,
+            "bytes_per_agent_per_sample": per_agent,
+            "capacity_bytes_per_agent_per_sample": capacity,
+            "utilisation": (max(per_agent) / capacity) if capacity else None,
+        }
 
 
 class Lan:
-    """The local acoustic network between the agents.
+    """The local network between the agents.
 
     Parameters
     ----------
     n_vehicles : int
         Agents 1..n.
-    delay_samples : int
-        tau: a message sent at sample k is delivered at k + tau.
+    channel : IdealChannel or AcousticChannel, optional
+        Who gets what when; default an ideal channel with a delay of one sample.
     bytes_per_float : int
         Wire size of one float, for the byte count.
     """
 
-    def __init__(self, n_vehicles: int, delay_samples: int = 1, bytes_per_float: int = 4):
+    def __init__(self, n_vehicles: int, channel=None, bytes_per_float: int = 4):
         self.n = n_vehicles
-        self.delay = delay_samples
+        self.channel = channel or IdealChannel(1)
         self.bytes_per_float = bytes_per_float
         self.stats = LanStats()
-        self._in_flight: dict[int, list[Message]] = defaultdict(list)
+        self._in_flight: dict[int, list[tuple[int, Message]]] = defaultdict(list)
         self._silenced: set[int] = set()
-        self.bytes_by_sender = defaultdict(int)
+        self.positions = np.zeros((n_vehicles, 2))  # true positions [m], set by the simulator
 
     def set_transmitter_failed(self, vehicle: int, failed: bool) -> None:
         """Fault injection: the modem of ``vehicle`` stops (or resumes) transmitting."""
@@ -55,30 +74,37 @@ class Lan:
         else:
             self._silenced.discard(vehicle)
 
-    def transmitter_ok(self, vehicle: int) -> bool:
-        """Whether ``vehicle``'s modem transmits (its own CFAULT self-test reads this)."""
-        return vehicle not in self._silenced
-
-    def send(self, k: int, message: Message) -> None:
-        """Broadcast ``message`` at sample ``k``; dropped if the sender's modem has failed."""
-        if message.sender in self._silenced:
+    def send(self, k: int, sender: int, messages: list[Message]) -> None:
+        """Broadcast ``sender``'s messages of sample ``k`` in its slot."""
+        if sender in self._silenced or not messages:
             return
-        nbytes = message.nbytes(self.bytes_per_float)
-        self.stats.messages_sent += 1
-        self.stats.bytes_sent += nbytes
-        self.bytes_by_sender[message.sender] += nbytes
-        self._in_flight[k + self.delay].append(message)
+        receivers = [r for r in range(1, self.n + 1) if r != sender]
+        sizes = [m.nbytes(self.bytes_per_float) for m in messages]
+        deliveries, sent = self.channel.schedule(k, sender, receivers, sizes, self.positions)
+        for msg, nbytes, when, ok in zip(messages, sizes, deliveries, sent, strict=True):
+            if not ok:
+                self.stats.messages_over_budget += 1
+                continue
+            self.stats.messages_sent += 1
+            self.stats.bytes_sent += nbytes
+            self.stats.bytes_by_sender[sender] += nbytes
+            self._in_flight[k + 1].append((sender, msg))  # the sender's own copy
+            for r, k_arrive in zip(receivers, when, strict=True):
+                if k_arrive is None:
+                    self.stats.messages_lost += 1
+                else:
+                    self._in_flight[k_arrive].append((r, msg))
 
     def deliver(self, k: int, receiver: int) -> list[Message]:
-        """Messages that reach ``receiver`` at sample ``k``.
-
-        The receiver's own broadcasts are included (an agent knows what it sent), so every agent
-        holds the same record of what was broadcast; only the others' count as deliveries.
-        """
-        out = list(self._in_flight.get(k, ()))
+        """Messages that reach ``receiver`` at sample ``k`` (its own broadcasts included)."""
+        out = [m for r, m in self._in_flight.get(k, ()) if r == receiver]
         self.stats.messages_delivered += sum(1 for m in out if m.sender != receiver)
         return out
 
     def end_sample(self, k: int) -> None:
         """Forget what was delivered at ``k``."""
         self._in_flight.pop(k, None)
+
+    def summary(self, samples: int) -> dict:
+        """The LAN's figures for metrics.json."""
+        return self.stats.as_dict(self.n, samples, self.channel.capacity_bytes_per_sample())

@@ -15,15 +15,21 @@ HEADER_BYTES = 4  # sender id (1), message type (1), sample number (2)
 
 @dataclass(frozen=True)
 class Prediction:
-    """A leader's predicted controls u_{k|k} ... u_{k+p-1|k}, broadcast every sample."""
+    """An agent's predicted controls u_{k|k} ... u_{k+p-1|k}, broadcast every sample.
+
+    ``heard`` gossips the last sample this agent heard from each vehicle (one byte each on the
+    wire, modulo 256), so that over a lossy channel a vehicle is declared silent only when nobody
+    has heard it.
+    """
 
     sender: int
     k: int
     plan: np.ndarray  # (p, 3), normalised controls
+    heard: tuple[int, ...] = ()
 
     def nbytes(self, bytes_per_float: int) -> int:
         """Size on the wire."""
-        return HEADER_BYTES + self.plan.size * bytes_per_float
+        return HEADER_BYTES + self.plan.size * bytes_per_float + len(self.heard)
 
 
 @dataclass(frozen=True)
@@ -54,4 +60,70 @@ class EscapeStatus:
         return HEADER_BYTES + 1
 
 
-Message = Prediction | FaultFlag | EscapeStatus
+@dataclass(frozen=True)
+class Measurement:
+    """What a vehicle measured at sample k and the control it applied, for LOC on the main leader.
+
+    Lengths in formation units; NaN marks a dropout. ``gps`` only at the surface.
+    """
+
+    sender: int
+    k: int
+    leader: int  # vehicle the range was taken to (0: none)
+    range: float  # horizontal range to ``leader``
+    heading: float
+    depth_m: float
+    applied: tuple[float, float, float]  # control applied at k
+    gps: tuple[float, float] | None = None
+
+    def nbytes(self, bytes_per_float: int) -> int:
+        """Size on the wire."""
+        floats = 6 + (2 if self.gps is not None else 0)
+        return HEADER_BYTES + 1 + floats * bytes_per_float
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The main leader's A-EKF estimate of every pose, predicted for sample ``for_k``."""
+
+    sender: int
+    k: int
+    for_k: int
+    poses: np.ndarray  # (n, 3), formation units
+
+    def nbytes(self, bytes_per_float: int) -> int:
+        """Size on the wire."""
+        return HEADER_BYTES + 1 + self.poses.size * bytes_per_float
+
+
+@dataclass(frozen=True)
+class MissionUpdate:
+    """A TASK change relayed by the main leader: it takes effect at ``effective_k`` everywhere."""
+
+    sender: int
+    k: int
+    effective_k: int
+    task_id: int
+    v0_speed: float | None
+    formation_scale: float | None
+
+    def nbytes(self, bytes_per_float: int) -> int:
+        """Size on the wire."""
+        return HEADER_BYTES + 4 + 2 * bytes_per_float
+
+
+@dataclass(frozen=True)
+class EmergeOrder:
+    """The divergence guard's order: every vehicle surfaces for a GPS fix."""
+
+    sender: int
+    k: int
+
+    def nbytes(self, bytes_per_float: int) -> int:
+        """Size on the wire."""
+        return HEADER_BYTES
+
+
+Message = (
+    Prediction | FaultFlag | EscapeStatus | Measurement | Estimate | MissionUpdate | EmergeOrder
+)

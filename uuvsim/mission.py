@@ -60,6 +60,12 @@ class VirtualLeader:
             poses.append(unicycle_step(poses[-1], u))
         self._poses = np.array(poses)
 
+    def change_speed(self, k: int, speed: float) -> None:
+        """From sample ``k`` on, V0 flies the same headings at ``speed`` (a TASK change)."""
+        self._controls[k:, 0] = speed
+        for t in range(k, len(self._controls)):
+            self._poses[t + 1] = unicycle_step(self._poses[t], self._controls[t])
+
     @classmethod
     def from_scenario(cls, mission, horizon: int) -> VirtualLeader:
         """Build from a scenario's ``[mission]`` section."""

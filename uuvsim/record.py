@@ -33,13 +33,51 @@ class RunRecord:
         self.error = np.full(shape, np.nan)
         self.fault_state = np.zeros(shape, dtype=np.int8)
         self.injected = np.zeros(shape, dtype=np.int8)  # 0 none, 1 communication, 2 vehicle
+        self.depth = np.full(shape, np.nan)  # m, positive down
+        self.estimate = np.full((samples, n, 3), np.nan)  # main leader's A-EKF prior q_{k|k-1}
+        # what the sensors gave (formation units; NaN: dropout or none), for re-running LOC offline
+        self.meas_heading = np.full(shape, np.nan)
+        self.meas_depth = np.full(shape, np.nan)
+        self.meas_range = np.full(shape, np.nan)
+        self.range_to = np.zeros(shape, dtype=np.int32)  # 1-based vehicle ranged to, 0: none
+        self.meas_gps = np.full((samples, n, 2), np.nan)
+        self.nees = np.full(samples, np.nan)  # NEES of the leader-follower offsets
+        self.nees_dim = np.zeros(samples, dtype=np.int32)  # its dimension (3 per pair)
 
-    def add(self, k: int, q, u, setpoint, slot, leader, error, fault_state, injected) -> None:
+    def add(
+        self,
+        k: int,
+        q,
+        u,
+        setpoint,
+        slot,
+        leader,
+        error,
+        fault_state,
+        injected,
+        depth=None,
+        estimate=None,
+        nees=np.nan,
+        nees_dim=0,
+    ) -> None:
         """Store sample ``k``."""
         self.q[k], self.u[k], self.setpoint[k] = q, u, setpoint
         self.slot[k], self.leader[k], self.error[k] = slot, leader, error
         self.fault_state[k], self.injected[k] = fault_state, injected
+        if depth is not None:
+            self.depth[k] = depth
+        if estimate is not None:
+            self.estimate[k] = estimate
+        self.nees[k], self.nees_dim[k] = nees, nees_dim
         self.samples = k + 1
+
+    def add_readings(self, k: int, readings) -> None:
+        """Store what each vehicle's sensors gave at sample ``k``."""
+        for i, r in enumerate(readings):
+            self.meas_heading[k, i], self.meas_depth[k, i] = r.heading, r.depth_m
+            self.meas_range[k, i], self.range_to[k, i] = r.range, r.leader
+            if r.gps is not None:
+                self.meas_gps[k, i] = r.gps
 
     def to_dataset(self, length_m: float, sample_s: float, attrs: dict):
         """The record as an ``xarray.Dataset`` in SI units."""
@@ -92,9 +130,30 @@ class RunRecord:
                     flag_values=np.array([0, 1, 2], dtype=np.int8),
                     flag_meanings="none communication vehicle",
                 ),
+                "depth": var(self.depth, "m", "true depth", positive="down"),
+                "x_est": var(self.estimate[..., 0] * length_m, "m", "A-EKF estimate of easting"),
+                "y_est": var(self.estimate[..., 1] * length_m, "m", "A-EKF estimate of northing"),
+                "theta_est": var(self.estimate[..., 2], "rad", "A-EKF estimate of heading"),
+                "meas_heading": var(self.meas_heading, "rad", "AHRS heading measured"),
+                "meas_depth": var(self.meas_depth, "m", "depth measured", positive="down"),
+                "meas_range": var(
+                    self.meas_range * length_m, "m", "horizontal acoustic range to range_to"
+                ),
+                "range_to": var(self.range_to, "1", "vehicle ranged to (1-based; 0: none)"),
+                "meas_gps_x": var(self.meas_gps[..., 0] * length_m, "m", "GPS easting fix"),
+                "meas_gps_y": var(self.meas_gps[..., 1] * length_m, "m", "GPS northing fix"),
+                # the filter's control input: the applied movement per sample, formation units
+                "u_surge": var(self.u[..., 0], "1", "applied surge movement per sample"),
+                "u_sway": var(self.u[..., 1], "1", "applied sway movement per sample"),
+                "u_yaw": var(self.u[..., 2], "rad", "applied yaw per sample"),
             },
             coords={
                 "sample": ("sample", sample, {"long_name": "formation sample k"}),
+                "nees": (
+                    "sample",
+                    self.nees[:m],
+                    {"long_name": "NEES of the estimated leader-follower offsets", "units": "1"},
+                ),
                 "vehicle": ("vehicle", np.array(self.names, dtype=object)),
                 "time": ("sample", sample * sample_s, {"units": "s", "standard_name": "time"}),
             },

@@ -100,7 +100,67 @@ def compute_metrics(result: RunResult) -> dict:
             "stability_relaxed": sum(s.stability_relaxed for s in stats),
             **solve_time_stats(solve_ms),
         },
-        "lan": result.lan.stats.as_dict(),
+        "lan": result.lan.summary(int(m)),
+        "localization": localization_metrics(result),
+        "formation_error": formation_error_metrics(result),
+        "surface": {
+            "emergences": sum(a.surface.emersions for a in result.agents),
+            "wan_contacts": len(result.wan.position_reports) if result.wan else 0,
+            "tasks_delivered": sorted((result.wan.delivered if result.wan else {}).items()),
+        },
+    }
+
+
+def formation_error_metrics(result: RunResult) -> dict:
+    """Largest and mean follower error (formation units), followers not in fault."""
+    rec = result.record
+    m = rec.samples
+    mask = settling_mask(result)
+    errors = np.where(mask, rec.error[:m], np.nan)
+    worst = np.nanmax(np.where(mask, errors, -np.inf), axis=1)
+    worst = worst[np.isfinite(worst)]
+    return {
+        "mean": float(np.nanmean(errors)) if np.isfinite(errors).any() else None,
+        "p95_of_worst": float(np.percentile(worst, 95)) if worst.size else None,
+    }
+
+
+def localization_metrics(result: RunResult) -> dict | None:
+    """RMSE of the main leader's estimate against the truth, NEES, GPS fixes, emergences."""
+    rec = result.record
+    m = rec.samples
+    if result.scenario.localization.filter == "truth" or not np.isfinite(rec.estimate[:m]).any():
+        return None
+    ok = np.isfinite(rec.estimate[:m, :, 0])
+    err = np.hypot(*(rec.estimate[:m, :, :2] - rec.q[:m, :, :2]).transpose(2, 0, 1))
+    per_vehicle = [
+        float(np.sqrt(np.mean(err[ok[:, i], i] ** 2))) if ok[:, i].any() else None
+        for i in range(len(rec.names))
+    ]
+    rel = []
+    for k in range(m):
+        for i in range(len(rec.names)):
+            j = rec.leader[k, i] - 1
+            if j >= 0 and ok[k, i] and ok[k, j]:
+                true_off = rec.q[k, j, :2] - rec.q[k, i, :2]
+                est_off = rec.estimate[k, j, :2] - rec.estimate[k, i, :2]
+                rel.append(float(np.sum((true_off - est_off) ** 2)))
+    nees = rec.nees[:m][np.isfinite(rec.nees[:m])]
+    dims = rec.nees_dim[:m][np.isfinite(rec.nees[:m])]
+    locs = [a.loc for a in result.agents if a.loc is not None]
+    return {
+        "filter": result.scenario.localization.filter,
+        "rmse_position": {
+            "per_vehicle": dict(zip(rec.names, per_vehicle, strict=True)),
+            "overall": float(np.sqrt(np.mean(err[ok] ** 2))),
+        },
+        "rmse_relative": float(np.sqrt(np.mean(rel))) if rel else None,
+        "nees_mean": float(np.mean(nees)) if nees.size else None,
+        "nees_dimension_mean": float(np.mean(dims)) if dims.size else None,
+        "gps_fixes": max((loc.gps_fixes for loc in locs), default=0),
+        "emergences": sum(a.surface.emersions for a in result.agents),
+        "divergence_guard_fired": sum(loc.guard_fired for loc in locs),
+        "units": "formation units",
     }
 
 

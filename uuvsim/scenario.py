@@ -32,6 +32,7 @@ from pydantic import (
     model_validator,
 )
 
+from uuvsim.currents import CurrentConfig
 from uuvsim.errors import ScenarioError, UserError
 from uuvsim.formation import FormationTree, Slot
 from uuvsim.resources import data_dir
@@ -136,6 +137,7 @@ class Vehicle(_Section):
     initial: Pose
     slot: int | None = Field(None, gt=0, description="initial slot; default: its sequence number")
     model: str = "slocum"
+    depth_m: Number | None = Field(None, ge=0, description="cruise depth; default the plant's")
 
 
 class MPC(_Section):
@@ -160,7 +162,7 @@ class MPC(_Section):
     stability: Literal["soft", "hard", "off"] = "soft"
     stability_penalty: Number = Field(1e3, gt=0)
     neighbours: int = Field(4, ge=0, description="nearest vehicles in the collision constraint")
-    solver: Literal["ipopt"] = "ipopt"
+    solver: Literal["ipopt", "sqp"] = "ipopt"
     max_iter: int = Field(100, gt=0)
 
     @model_validator(mode="after")
@@ -178,10 +180,25 @@ class MPC(_Section):
 
 
 class LAN(_Section):
-    """LANCOM: the acoustic local network between agents."""
+    """LANCOM: the local network between agents.
 
-    delay_samples: int = Field(1, ge=1, description="tau: samples from send to delivery")
+    ``kind = "ideal"`` delivers every message ``delay_samples`` later. ``kind = "acoustic"`` models
+    an acoustic modem: TDMA slots of Ts/N per vehicle, transmission time from the message size and
+    the bit rate, propagation at the speed of sound, loss growing with range, and the slot as the
+    bandwidth budget; the delay in samples follows from that (at least one).
+    """
+
+    kind: Literal["ideal", "acoustic"] = "ideal"
+    delay_samples: int = Field(1, ge=1, description="tau of the ideal LAN, samples")
     bytes_per_float: int = Field(4, gt=0)
+    # Acoustic modem: defaults are the WHOI Micro-Modem's PSK rate 5 (5400 bit/s).
+    bit_rate_bps: Number = Field(5400.0, gt=0)
+    packet_overhead_s: Number = Field(0.25, ge=0, description="preamble and guard per packet")
+    sound_speed_m_s: Number = Field(1500.0, gt=0)
+    loss_probability: Number = Field(0.0, ge=0, le=1, description="loss at zero range")
+    loss_range_m: Number = Field(3000.0, gt=0, description="range at which loss is certain")
+    loss_exponent: Number = Field(2.0, gt=0, description="shape of the loss growth with range")
+    seed_offset: int = Field(1, description="added to the scenario seed for the channel's RNG")
 
 
 class Fault(_Section):
@@ -205,7 +222,81 @@ class Escape(_Section):
 class Plant(_Section):
     """Which plant the fleet flies in."""
 
-    kind: Literal["kinematic"] = "kinematic"
+    kind: Literal["kinematic", "mujoco"] = "kinematic"
+    cruise_depth_m: Number = Field(5.0, ge=0, description="depth of the formation")
+    vertical_speed_m_s: Number = Field(0.5, gt=0, description="kinematic climb and dive rate")
+    # MuJoCo plant only (uuvsim.plant.mujoco_fleet):
+    timestep_s: Number = Field(0.05, gt=0, description="MuJoCo physics step")
+    lowctrl_dt_s: Number = Field(0.5, gt=0, description="LOWCTRL sample time; divides Ts")
+    depth_band_m: tuple[Number, Number] = Field(
+        (10.0, 50.0), description="upper and lower depth of the gliders' dive cycle"
+    )
+    seabed_depth_m: Number = Field(200.0, gt=0)
+    gains: str | None = Field(
+        None, description="LOWCTRL gains file from 'uuvsim tune'; default the committed one"
+    )
+    track: Literal["heading", "course"] = "heading"
+
+    @model_validator(mode="after")
+    def _band_ordered(self):
+        upper, lower = self.depth_band_m
+        if not 0 <= upper < lower < self.seabed_depth_m:
+            raise ValueError(
+                f"expected 0 <= depth_band_m[0] < depth_band_m[1] < seabed_depth_m, got "
+                f"{list(self.depth_band_m)} and {self.seabed_depth_m}"
+            )
+        return self
+
+
+class Sensors(_Section):
+    """The vehicles' own sensors: noise (1 sigma), bias and dropout probability."""
+
+    heading_sigma_deg: Number = Field(1.0, ge=0)
+    heading_bias_deg: Number = 0.0
+    heading_dropout: Number = Field(0.0, ge=0, le=1)
+    depth_sigma_m: Number = Field(0.05, ge=0)
+    range_sigma_m: Number = Field(0.3, ge=0, description="acoustic slant range to the leader")
+    range_bias_m: Number = 0.0
+    range_dropout: Number = Field(0.05, ge=0, le=1)
+    gps_sigma_m: Number = Field(3.0, ge=0)
+    gps_depth_m: Number = Field(0.5, gt=0, description="GPS fixes only shallower than this")
+
+
+class Localization(_Section):
+    """LOC: which estimate the controllers see, and the A-EKF's settings (§4.1)."""
+
+    filter: Literal["aekf", "ekf", "truth"] = "truth"
+    l_eta: int = Field(10, ge=0, description="samples smoothing the process-noise gain (16)")
+    l_v: int = Field(10, ge=0, description="samples smoothing each measurement variance (17)")
+    process_sigma: Number = Field(
+        0.02, gt=0, description="assumed movement noise per sample, formation units"
+    )
+    assumed_range_sigma_m: Number | None = Field(None, gt=0, description="default: the sensor's")
+    assumed_heading_sigma_deg: Number | None = Field(None, gt=0)
+    assumed_gps_sigma_m: Number | None = Field(None, gt=0)
+    initial_sigma_m: Number = Field(3.0, gt=0, description="GPS fix before the dive")
+    variance_floor: Number = Field(
+        0.5, gt=0, le=1, description="adapted variances stay above this fraction of nominal"
+    )
+    guard_threshold: Number = Field(
+        0.5, gt=0, description="divergence guard: |measured - desired| range, formation units"
+    )
+    guard_samples: int = Field(5, gt=0, description="samples the gap must last to surface")
+
+
+class Surface(_Section):
+    """SURFACE / EMERGE: the main leader's periodic climb for a GPS fix and the WAN."""
+
+    emerge_interval: int | None = Field(None, gt=0, description="samples between emersions")
+    surface_samples: int = Field(2, ge=1, description="samples spent at the surface")
+
+
+class Task(_Section):
+    """A TASK change the Supervisor sends over the WAN (takes effect once received)."""
+
+    at: int = Field(ge=0, description="sample at which the operator issues it")
+    v0_speed: Number | None = Field(None, gt=0, description="new speed of V0")
+    formation_scale: Number | None = Field(None, gt=0, description="scale of every slot offset")
 
 
 class Scenario(_Section):
@@ -222,7 +313,25 @@ class Scenario(_Section):
     faults: dict[str, Fault] = {}
     escape: Escape = Escape()
     plant: Plant = Plant()
+    sensors: Sensors = Sensors()
+    localization: Localization = Localization()
+    surface: Surface = Surface()
+    tasks: list[Task] = []
+    current: CurrentConfig | None = None
     source: str = Field("<memory>", exclude=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _expand_patterns(cls, data):
+        # formation.pattern -> slots and [fleet] -> vehicles (uuvsim.patterns), before validation
+        from uuvsim.patterns import PatternError, expand_scenario_data, safety_distance_of
+
+        if not isinstance(data, dict):
+            return data
+        try:
+            return expand_scenario_data(data, safety_distance_of(data.get("mpc") or {}))
+        except PatternError as err:
+            raise _FieldError(err.loc, err.message) from None
 
     @model_validator(mode="after")
     def _consistent(self):
@@ -362,6 +471,37 @@ def scenario_path(name_or_path: str | Path | None) -> Path:
     return path
 
 
+def _merge(base: dict, over: dict) -> dict:
+    """``over`` laid on ``base``: tables merge key by key, everything else is replaced."""
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def _with_base(data: dict, path: Path, source: str, seen: tuple) -> dict:
+    """Resolve ``base = "other.toml"``: this file's values laid over the base file's."""
+    base = data.pop("base", None)
+    if base is None:
+        return data
+    if not isinstance(base, str):
+        raise ScenarioError(source, "base", f"expected a file name, got {base!r}")
+    base_path = (path.parent / base).resolve()
+    if base_path in seen:
+        raise ScenarioError(source, "base", f"expected no cycle of base files, got {base}")
+    try:
+        base_data = tomllib.loads(base_path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ScenarioError(source, "base", f"base file {base_path} not found") from None
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(str(base_path), "", f"expected valid TOML: {err}") from None
+    base_data = _with_base(base_data, base_path, str(base_path), seen + (base_path,))
+    return _merge(base_data, data)
+
+
 def load_scenario(path: str | Path, overrides: list[str] = ()) -> Scenario:
     """Read, override and validate a scenario file.
 
@@ -389,6 +529,7 @@ def load_scenario(path: str | Path, overrides: list[str] = ()) -> Scenario:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(source, "", f"expected valid TOML: {err}") from None
+    data = _with_base(data, path, source, seen=(path.resolve(),))
     for item in overrides:
         key, value = parse_override(item)
         _set_dotted(data, key, value, f"{source} (--set {item})")

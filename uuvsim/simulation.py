@@ -1,12 +1,15 @@
 """The mission loop: one clock, every function at its sample time, deterministic.
 
-Per formation sample k: the fault injector sets the vehicles' faults; LANCOM delivers what was
-sent at k - tau; every agent runs its functions on its own sensors and messages; LOWCTRL commands
-the plant; the plant advances Ts. The simulator (not the agents) records truth for the log.
+Per formation sample k (length Ts): the fault injector sets the vehicles' faults; LANCOM delivers
+what has arrived; every agent runs its functions on its own sensors and messages and hands a
+setpoint to its LOWCTRL; then LOWCTRL runs at its own, smaller sample time (Ts / ticks) against
+the plant, which may step its physics faster still. The simulator (not the agents) records truth
+for the log.
 """
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import logging
 import time
@@ -14,19 +17,25 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uuvsim.agent.escape import EscapeManoeuvre
+from controllers.ndmpc import NdmpcProblem
+from uuvsim.acoustic import AcousticChannel, AcousticModem, IdealChannel
+from uuvsim.agent.loc import Localization, aekf_settings
 from uuvsim.agent.lowctrl import KinematicLowLevelController
-from uuvsim.agent.module import Agent, AgentStatus, DropEvent, FtcEvent
+from uuvsim.agent.module import Agent, AgentConfig, AgentStatus, DropEvent, FtcEvent, Sensed
+from uuvsim.agent.surface import SurfaceFunction
+from uuvsim.currents import CurrentField
 from uuvsim.errors import SimulationError
+from uuvsim.estimation import relative_nees
 from uuvsim.faults import FaultInjector
 from uuvsim.formation import VIRTUAL_LEADER, desired_displacement, effective_leader, slot_of
 from uuvsim.kinematics import displacement
 from uuvsim.lan import Lan
 from uuvsim.plant.kinematic import KinematicPlant
 from uuvsim.record import RunRecord
-from uuvsim.sensors import PerfectSensors
+from uuvsim.sensors import PerfectSensors, VehicleSensors
 from uuvsim.supervisor import MissionPlan, Supervisor
 from uuvsim.units import FormationUnits
+from uuvsim.wan import Wan
 
 log = logging.getLogger(__name__)
 
@@ -57,11 +66,56 @@ class RunResult:
     units: FormationUnits
     wall_s: float
     interrupted: str | None = None
+    wan: Wan | None = None
     events: list[dict] = field(default_factory=list)
 
 
+def build_plant(scenario, units: FormationUnits):
+    """The scenario's plant and one LOWCTRL per vehicle, with LOWCTRL's sample time [s]."""
+    sc = scenario
+    initial = np.array([v.initial for v in sc.vehicles], float)
+    if sc.plant.kind == "mujoco":
+        from uuvsim.plant.mujoco_fleet import build_mujoco
+
+        return build_mujoco(sc, units)
+    current = None
+    if sc.current is not None:
+        current = CurrentField.from_config(sc.current, sc.source)
+    plant = KinematicPlant(sc.vehicle_names, units.pose_to_si(initial), cruise_depths(sc), current)
+    lowctrl = [
+        KinematicLowLevelController(units, plant, i, sc.plant.vertical_speed_m_s)
+        for i in range(len(sc.vehicles))
+    ]
+    return plant, lowctrl, units.sample_s
+
+
+def cruise_depths(scenario) -> np.ndarray:
+    """Each vehicle's cruise depth [m]: its own, or the plant's."""
+    default = scenario.plant.cruise_depth_m
+    return np.array([default if v.depth_m is None else v.depth_m for v in scenario.vehicles])
+
+
+def build_lan(scenario, units: FormationUnits) -> Lan:
+    """LANCOM over the scenario's channel (ideal or acoustic)."""
+    c = scenario.lan
+    n = len(scenario.vehicles)
+    if c.kind == "acoustic":
+        modem = AcousticModem(
+            c.bit_rate_bps,
+            c.packet_overhead_s,
+            c.sound_speed_m_s,
+            c.loss_probability,
+            c.loss_range_m,
+            c.loss_exponent,
+        )
+        channel = AcousticChannel(modem, n, units.sample_s, scenario.seed + c.seed_offset)
+    else:
+        channel = IdealChannel(c.delay_samples)
+    return Lan(n, channel, c.bytes_per_float)
+
+
 class Simulation:
-    """A scenario set up to run: Supervisor, agents, LAN, plant, sensors and fault injector.
+    """A scenario set up to run: Supervisor, agents, LAN, WAN, plant, sensors, fault injector.
 
     Parameters
     ----------
@@ -71,23 +125,35 @@ class Simulation:
 
     def __init__(self, scenario):
         self.scenario = sc = scenario
-        self.units = FormationUnits(sc.mission.length_unit, sc.mission.sample_time)
+        self.units = units = FormationUnits(sc.mission.length_unit, sc.mission.sample_time)
         self.plan = Supervisor(sc).task()
         n = len(sc.vehicles)
         self.names = sc.vehicle_names
-        initial = np.array([v.initial for v in sc.vehicles], float)
-        self.plant = KinematicPlant(self.names, self.units.pose_to_si(initial))
-        self.lan = Lan(n, sc.lan.delay_samples, sc.lan.bytes_per_float)
-        self.sensors = PerfectSensors()
+        self.plant, lowctrls, lowctrl_dt = build_plant(sc, units)
+        self.ticks = max(1, int(round(units.sample_s / lowctrl_dt)))
+        self.lowctrl_dt = units.sample_s / self.ticks
+        self.lan = build_lan(sc, units)
+        self.wan = Wan(list(sc.tasks))
+        self.perfect = PerfectSensors() if sc.localization.filter == "truth" else None
+        self.sensors = [
+            VehicleSensors(sc.sensors, units.length_m, [sc.seed, 7, i]) for i in range(n)
+        ]
         self.injector = FaultInjector.from_scenario(sc)
-        from controllers.ndmpc import NdmpcProblem
-
-        # built once and shared: a problem holds no agent state
         mpc = self.plan.mpc
-        problems = (
-            NdmpcProblem(dataclasses.replace(mpc, stability="off")),
-            NdmpcProblem(mpc) if mpc.stability != "off" else None,
+        config = AgentConfig(
+            mpc=mpc,
+            lan_delay=sc.lan.delay_samples if sc.lan.kind == "ideal" else 1,
+            # built once and shared: a problem holds no agent state
+            problems=(
+                NdmpcProblem(dataclasses.replace(mpc, stability="off")),
+                NdmpcProblem(mpc) if mpc.stability != "off" else None,
+            ),
+            escape_clear_distance=sc.escape.clear_distance,
+            escape_speed=sc.escape.speed,
+            wan=self.wan,
+            at_surface_depth=sc.sensors.gps_depth_m,
         )
+        briefing = self._launch_fixes()
         self.agents = [
             Agent(
                 index=i + 1,
@@ -95,33 +161,77 @@ class Simulation:
                 tree=self.plan.tree,
                 assignment=self.plan.assignment,
                 virtual_leader=self.plan.virtual_leader,
-                settings=self.plan.mpc,
-                lowctrl=KinematicLowLevelController(self.units),
-                escape=EscapeManoeuvre(self.plan.mpc, sc.escape.clear_distance, sc.escape.speed),
-                lan_delay=sc.lan.delay_samples,
-                problems=problems,
+                config=config,
+                lowctrl=lowctrls[i],
+                surface=SurfaceFunction(
+                    float(cruise_depths(sc)[i]),
+                    sc.surface.emerge_interval,
+                    sc.surface.surface_samples,
+                    sc.sensors.gps_depth_m,
+                ),
+                localization=self._localization(i + 1, briefing),
             )
             for i in range(n)
         ]
-        self.assignment = dict(self.plan.assignment)  # the fleet's agreed assignment, for logs
+        # the fleet's agreed view, for logs and truth-side errors
+        self.assignment = dict(self.plan.assignment)
+        self.tree = self.plan.tree
+        self.v0 = copy.deepcopy(self.plan.virtual_leader)
+
+    def _launch_fixes(self) -> np.ndarray:
+        """The GPS fixes of the whole fleet at the surface before the dive (COM's briefing)."""
+        sc = self.scenario
+        rng = np.random.default_rng([sc.seed, 11])
+        q = np.array([v.initial for v in sc.vehicles], float)
+        sigma = sc.localization.initial_sigma_m / self.units.length_m
+        q[:, :2] += sigma * rng.standard_normal((len(q), 2))
+        return q
+
+    def _localization(self, index: int, briefing: np.ndarray) -> Localization | None:
+        sc = self.scenario
+        mode = sc.localization.filter
+        if mode == "truth":
+            return None
+        settings = aekf_settings(
+            sc.localization, sc.sensors, self.units.length_m, adaptive=mode == "aekf"
+        )
+        return Localization(
+            index,
+            len(sc.vehicles),
+            mode == "aekf",
+            settings,
+            briefing,
+            sc.localization.initial_sigma_m / self.units.length_m,
+            delay=1,
+            guard_threshold=sc.localization.guard_threshold,
+            guard_samples=sc.localization.guard_samples,
+        )
 
     def formation_errors(self, k: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """True formation error and leader of every vehicle under the agreed assignment."""
         n = len(self.names)
         err, lead = np.full(n, np.nan), np.full(n, -1)
         for i in range(n):
-            found = effective_leader(self.plan.tree, self.assignment, i + 1)
+            found = effective_leader(self.tree, self.assignment, i + 1)
             if found is None:
                 continue
             leader, offset = found
-            ql = self.plan.virtual_leader.pose(k) if leader == VIRTUAL_LEADER else q[leader - 1]
+            ql = self.v0.pose(k) if leader == VIRTUAL_LEADER else q[leader - 1]
             d = displacement(ql, q[i])
             err[i] = np.linalg.norm(d[:2] - desired_displacement(offset)[:2])
             lead[i] = leader
         return err, lead
 
-    def run(self, progress=None) -> RunResult:
-        """Run the mission to its end (or until interrupted), returning what it produced."""
+    def run(self, progress=None, on_tick=None) -> RunResult:
+        """Run the mission to its end (or until interrupted), returning what it produced.
+
+        Parameters
+        ----------
+        progress : callable, optional
+            Called with k after each formation sample.
+        on_tick : callable, optional
+            Called as ``on_tick(sim, k, t)`` after each LOWCTRL tick (for live rendering).
+        """
         sc = self.scenario
         samples = sc.mission.samples
         record = RunRecord(self.names, samples)
@@ -130,37 +240,34 @@ class Simulation:
         n = len(self.names)
         t0 = time.perf_counter()
         interrupted = None
-        present = list(range(n))
         try:
             for k in range(samples):
-                self.injector.apply(k, self.agents, self.lan)
-                q = self.units.pose_from_si(self.plant.poses())
-                if not np.all(np.isfinite(q)):
-                    bad = self.names[int(np.where(~np.isfinite(q).all(axis=1))[0][0])]
-                    raise SimulationError(
-                        f"{sc.source}: sample {k}: the pose of {bad} is not finite; run stopped"
-                    )
-                outputs = []
+                self.injector.apply(k, self.agents, self.lan, self.plant)
+                q = self._truth(k)
+                depths = self.plant.depths()
+                self.lan.positions = self.units.pose_to_si(q)[:, :2]
+                outputs, readings = [], []
                 for agent in self.agents:
                     agent.receive(self.lan.deliver(k, agent.index))
+                present = [i for i in range(n) if self.agents[i].status != AgentStatus.DROPPED]
                 for agent in self.agents:
-                    sensed = self.sensors.read(agent.index - 1, q, present)
+                    i = agent.index - 1
+                    readings.append(self.sensors[i].read(i, q, depths, agent.range_target()))
+                    sensed = Sensed(readings[-1])
+                    if self.perfect is not None:
+                        sensed.pose = q[i].copy()
+                        sensed.relative = self.perfect.relative(i, q, present)
                     out = agent.step(k, sensed)
-                    if not np.all(np.isfinite(out.command)):
+                    if not np.all(np.isfinite(out.applied)):
                         raise SimulationError(
-                            f"{sc.source}: sample {k}: {self.names[agent.index - 1]} computed a "
-                            f"non-finite command {out.command}; run stopped"
+                            f"{sc.source}: sample {k}: {self.names[i]} computed a non-finite "
+                            f"control {out.applied}; run stopped"
                         )
                     outputs.append(out)
-                    for msg in out.messages:
-                        self.lan.send(k, msg)
-                    self.plant.set_command(agent.index - 1, out.command)
+                    self.lan.send(k, agent.index, out.messages)
                 self._agree(k, outputs, reconfigs, drops)
+                self._mirror_mission_updates(k)
                 err, lead = self.formation_errors(k, q)
-                injected = [
-                    {"communication": 1, "vehicle": 2}.get(self.injector.truth_state(i + 1, k), 0)
-                    for i in range(n)
-                ]
                 record.add(
                     k,
                     q,
@@ -170,9 +277,17 @@ class Simulation:
                     lead,
                     err,
                     [int(a.status) for a in self.agents],
-                    injected,
+                    self._injected(k),
+                    depths,
+                    *self._localization_record(q, lead),
                 )
-                self.plant.advance(self.units.sample_s)
+                record.add_readings(k, readings)
+                for _ in range(self.ticks):
+                    for agent in self.agents:
+                        self.plant.set_command(agent.index - 1, agent.lowctrl.tick(self.lowctrl_dt))
+                    self.plant.advance(self.lowctrl_dt)
+                    if on_tick is not None:
+                        on_tick(self, k, self.plant.time)
                 self.lan.end_sample(k)
                 if progress is not None:
                     progress(k)
@@ -194,8 +309,43 @@ class Simulation:
                 self.units,
                 time.perf_counter() - t0,
                 interrupted,
+                self.wan,
             )
         return self._result
+
+    def _truth(self, k: int) -> np.ndarray:
+        q = self.units.pose_from_si(self.plant.poses())
+        if not np.all(np.isfinite(q)):
+            bad = self.names[int(np.where(~np.isfinite(q).all(axis=1))[0][0])]
+            raise SimulationError(
+                f"{self.scenario.source}: sample {k}: the pose of {bad} is not finite "
+                "(the plant diverged); run stopped, partial log written"
+            )
+        return q
+
+    def _injected(self, k: int) -> list[int]:
+        code = {"communication": 1, "vehicle": 2}
+        return [code.get(self.injector.truth_state(i + 1, k), 0) for i in range(len(self.names))]
+
+    def _localization_record(self, q: np.ndarray, lead: np.ndarray):
+        """The main leader's estimate q_{k|k-1} and the NEES of its leader-follower offsets."""
+        for agent in self.agents:
+            if agent.loc is not None and agent.loc.filter is not None and agent.is_main_leader:
+                f = agent.loc.filter
+                pairs = [(int(lead[i]) - 1, i) for i in range(len(lead)) if lead[i] > 0]
+                score = relative_nees(f.x, q.ravel(), f.P, pairs) if pairs else np.nan
+                return f.x.reshape(len(self.names), 3).copy(), score, 3 * len(pairs)
+        return None, np.nan, 0
+
+    def _mirror_mission_updates(self, k: int) -> None:
+        """Follow the TASK changes the agents applied, for the truth-side formation error."""
+        applied = {u.task_id: u for a in self.agents for u in a.applied_updates}
+        for upd in applied.values():
+            if upd.effective_k == k:
+                if upd.v0_speed is not None:
+                    self.v0.change_speed(k, upd.v0_speed)
+                if upd.formation_scale is not None:
+                    self.tree = self.tree.scaled(upd.formation_scale)
 
     @property
     def partial_result(self) -> RunResult | None:
@@ -209,7 +359,7 @@ class Simulation:
             for o, a in zip(outputs, self.agents, strict=True)
             if a.status != AgentStatus.DROPPED
         ]
-        reference = by_agent[0] if by_agent else []
+        reference = max(by_agent, key=len) if by_agent else []
         agreed = all(events == reference for events in by_agent)
         for ev in reference:
             self.assignment = dict(ev.assignment)

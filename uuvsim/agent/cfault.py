@@ -4,13 +4,18 @@ Sample time: one formation sample. Input: the delivery record of LANCOM (last sa
 each vehicle) and the self-test of the own modem. Output: vehicles declared in communication fault.
 
 A vehicle is declared in communication fault when more than p of its broadcasts are missing;
-during up to p missing broadcasts its followers keep using its last prediction. A vehicle whose own
-modem fails knows it at once and declares itself at the same sample as the others will.
+during up to p missing broadcasts its followers keep using its last prediction. "Missing" means
+missing for the whole fleet: agents gossip the last sample they heard from everyone, and that news
+takes one more sample to arrive, so the count waits one sample for it (``CONFIRM_SAMPLES``); over
+a lossy channel a lost packet then does not pass for a silent vehicle. A vehicle whose own modem
+fails knows it at once and declares itself at the same sample as the others will.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+
+CONFIRM_SAMPLES = 1  # samples the gossip about who heard a vehicle takes to arrive
 
 
 @dataclass
@@ -49,7 +54,7 @@ class CommFaultDetector:
                 heard = (self.own_failed_since - 1) if self.own_failed_since is not None else k
             else:
                 heard = last_heard.get(j, -1)
-            if self.silence(k, heard) > self.horizon:
+            if self.silence(k, heard) > self.horizon + CONFIRM_SAMPLES:
                 if j not in self.declared:
                     self.declared[j] = heard + 1
                     new.append(j)

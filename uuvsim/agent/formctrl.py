@@ -22,6 +22,9 @@ import numpy as np
 from controllers.ndmpc import NO_STABILITY_BOUND, NdmpcProblem, NdmpcSettings, NdmpcSolution
 
 STABILITY_SLACK_TOL = 1e-6  # slack above which the soft stability constraint counts as relaxed
+STUCK_SPEED = 0.05  # fraction of v_max below which a vehicle far from its slot counts as stuck
+STUCK_ERROR = 0.5  # formation units from the slot beyond which a stopped vehicle is stuck
+MULTISTART_GAIN = 0.9  # another start replaces the first only if it costs 10 % less
 
 
 @dataclass
@@ -87,6 +90,7 @@ class FormationController:
         leader_plan: np.ndarray,
         neighbours: np.ndarray,
         neighbour_plans: np.ndarray | None = None,
+        neighbour_trust: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Compute the control for this sample.
 
@@ -109,7 +113,7 @@ class FormationController:
                 d, d_ref, self.u_last, self.u_before_last, self.plan, self._prediction, leader_plan
             )
         self._context = context
-        sol = self._solve(d, d_ref, leader_plan, r_k, neighbours, neighbour_plans)
+        sol = self._solve(d, d_ref, leader_plan, r_k, neighbours, neighbour_plans, neighbour_trust)
         self.stats.solves += 1
         if sol.success and np.all(np.isfinite(sol.plan)):
             self.plan, self._prediction, self._stable_ok = sol.plan, sol.prediction, True
@@ -124,12 +128,15 @@ class FormationController:
         self._prediction = None
         return self.plan[0].copy(), self.plan.copy()
 
-    def _solve(self, d, d_ref, leader_plan, r_k, neighbours, neighbour_plans) -> NdmpcSolution:
+    def _solve(
+        self, d, d_ref, leader_plan, r_k, neighbours, neighbour_plans, neighbour_trust
+    ) -> NdmpcSolution:
         kwargs = dict(
             prev_plan=self.plan,
             u_last=self.u_last,
             neighbours=neighbours,
             neighbour_plans=neighbour_plans,
+            neighbour_trust=neighbour_trust,
         )
         if self.mode == "soft" and r_k != NO_STABILITY_BOUND:
             sol = self.constrained.solve(d, d_ref, leader_plan, r_k=r_k, **kwargs)
@@ -140,6 +147,9 @@ class FormationController:
         # The relaxed optimum first: if it already meets (20) it is the constrained optimum too.
         sol = self.relaxed.solve(d, d_ref, leader_plan, **kwargs)
         elapsed = sol.solve_ms
+        if self._stuck(d, d_ref):
+            sol, extra = self._multistart(sol, d, d_ref, leader_plan, kwargs)
+            elapsed += extra
         if self.mode == "hard" and r_k != NO_STABILITY_BOUND and sol.success:
             prev = self.plan
             if self.constrained.terminal_stage(sol.plan, d, d_ref, leader_plan, prev) > r_k:
@@ -158,6 +168,34 @@ class FormationController:
                     self.stats.stability_relaxed += 1
         self.stats.solve_ms.append(elapsed)
         return sol
+
+    def _stuck(self, d, d_ref) -> bool:
+        """Stopped far from the slot: the collision constraints may hold it in a local minimum."""
+        s = self.settings
+        slow = self.u_last[0] <= s.v_min + STUCK_SPEED * (s.v_max - s.v_min)
+        return bool(slow and np.hypot(*(d[:2] - d_ref[:2])) > STUCK_ERROR)
+
+    def _multistart(self, sol, d, d_ref, leader_plan, kwargs):
+        """Solve again from plans that turn away to either side first; keep the cheapest.
+
+        Two vehicles that block each other are a local minimum of the non-convex collision
+        constraints that a warm start from the (stopped) previous plan does not leave.
+        """
+        s, p = self.settings, self.p
+        elapsed = 0.0
+        for side in (-1.0, 1.0):
+            # turn as hard as the bounds allow for two samples, then go
+            guess = np.tile([0.5 * (s.v_min + s.v_max), 0.0, 0.0], (p, 1))
+            w = self.u_last[2]
+            for h in range(min(2, p)):
+                w = np.clip(w + side * s.dw_max, -s.w_max, s.w_max)
+                guess[h] = [s.v_min, 0.0, w]
+            other = self.relaxed.solve(d, d_ref, leader_plan, warm_start=guess, **kwargs)
+            elapsed += other.solve_ms
+            # a clear improvement only: near-equal local minima must not flip on rounding
+            if other.success and (not sol.success or other.cost < MULTISTART_GAIN * sol.cost):
+                sol = other
+        return sol, elapsed
 
     def _brake(self) -> np.ndarray:
         """Slow down and stop turning as fast as the increment bounds allow."""

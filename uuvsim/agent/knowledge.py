@@ -10,7 +10,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uuvsim.messages import EscapeStatus, FaultFlag, Message, Prediction
+from uuvsim.messages import (
+    EmergeOrder,
+    EscapeStatus,
+    Estimate,
+    FaultFlag,
+    Measurement,
+    Message,
+    MissionUpdate,
+    Prediction,
+)
 
 
 @dataclass
@@ -33,13 +42,30 @@ class FleetKnowledge:
     vehicle_faults: dict[int, VehicleFaultView] = field(default_factory=dict)
     recovered: list[int] = field(default_factory=list)  # vehicles whose flag stopped, this sample
     escaped_clear: list[int] = field(default_factory=list)  # vehicles clear of the fleet
+    measurements: list[Measurement] = field(default_factory=list)  # delivered this sample
+    estimate: Estimate | None = None  # the newest estimate from a main leader
+    mission_updates: dict[int, MissionUpdate] = field(default_factory=dict)  # by task id
+    emerge_orders: list[EmergeOrder] = field(default_factory=list)  # delivered this sample
 
     def absorb(self, messages: list[Message]) -> None:
         """Take in the messages delivered this sample."""
-        self.recovered, self.escaped_clear = [], []
-        for msg in sorted(messages, key=lambda m: (m.sender, m.k)):
+        self.recovered, self.escaped_clear, self.measurements = [], [], []
+        self.emerge_orders = []
+        for msg in sorted(messages, key=lambda m: (m.sender, m.k, type(m).__name__)):
             self.last_heard[msg.sender] = max(self.last_heard.get(msg.sender, -1), msg.k)
-            if isinstance(msg, Prediction):
+            if isinstance(msg, Measurement):
+                self.measurements.append(msg)
+            elif isinstance(msg, Estimate):
+                if self.estimate is None or msg.for_k >= self.estimate.for_k:
+                    self.estimate = msg
+            elif isinstance(msg, EmergeOrder):
+                self.emerge_orders.append(msg)
+            elif isinstance(msg, MissionUpdate):
+                self.mission_updates.setdefault(msg.task_id, msg)
+            elif isinstance(msg, Prediction):
+                self._merge_heard(msg)
+                if msg.sender in self.plans and self.plans[msg.sender].k > msg.k:
+                    continue
                 self.plans[msg.sender] = msg
                 if msg.sender in self.vehicle_faults:
                     del self.vehicle_faults[msg.sender]
@@ -51,20 +77,40 @@ class FleetKnowledge:
             elif isinstance(msg, EscapeStatus) and msg.clear:
                 self.escaped_clear.append(msg.sender)
 
+    def _merge_heard(self, msg: Prediction) -> None:
+        """Take in what the sender says it last heard from each vehicle (gossip)."""
+        for j, heard in enumerate(msg.heard, start=1):
+            if j != msg.sender and heard > self.last_heard.get(j, -1):
+                self.last_heard[j] = heard
+
+    def heard_vector(self) -> tuple[int, ...]:
+        """Last sample heard from each vehicle 1..n (-1: never), for the gossip."""
+        return tuple(self.last_heard.get(j, -1) for j in range(1, self.n_vehicles + 1))
+
+    def prediction_is_fresh(self, vehicle: int, k: int, delay: int = 1) -> bool:
+        """Whether ``vehicle``'s motion over the horizon is known.
+
+        It is when its plan is from k - delay or later, or when a vehicle fault stops it.
+        """
+        if vehicle in self.vehicle_faults:
+            return True
+        msg = self.plans.get(vehicle)
+        return msg is not None and k - msg.k <= delay
+
     def predicted_controls(self, vehicle: int, k: int) -> np.ndarray:
         """The controls ``vehicle`` is predicted to apply at k ... k+p-1.
 
-        From its last broadcast prediction, shifted to sample k and padded by repeating its last
-        entry (the paper: during a short silence the last prediction is used). A vehicle in
-        vehicle fault is stopped; nothing heard yet means no motion is assumed.
+        From its last broadcast prediction, shifted to sample k (the paper: during a short
+        silence the last prediction is used); beyond its end the vehicle is assumed to hold its
+        last speed on a straight course. A vehicle in vehicle fault is stopped; nothing heard yet
+        means no motion is assumed.
         """
         p = self.horizon
         if vehicle in self.vehicle_faults or vehicle not in self.plans:
             return np.zeros((p, 3))
         msg = self.plans[vehicle]
-        shift = k - msg.k
+        shift = max(k - msg.k, 0)
         plan = msg.plan
-        if shift >= len(plan):
-            return np.tile(plan[-1], (p, 1))
+        cruise = plan[-1] * np.array([1.0, 1.0, 0.0])
         rest = plan[shift:]
-        return np.vstack([rest, np.tile(plan[-1], (p - len(rest), 1))])
+        return np.vstack([rest, np.tile(cruise, (p - len(rest), 1))])

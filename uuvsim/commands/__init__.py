@@ -8,4 +8,8 @@ Modules keep their heavy imports inside ``run`` so that ``uuvsim --help`` stays 
 COMMANDS = {
     "run": "run",
     "glide": "glide",
+    "sweep": "sweep",
+    "bench": "bench",
+    "tune": "tune",
+    "render": "render",
 }

@@ -97,6 +97,11 @@ class AekfSettings:
         Lower bound of each sigma_v,i^2 as a fraction of its nominal variance.
     adaptive : bool
         True for the A-EKF; False for the plain EKF with fixed Q and R.
+    adaptation_gate : float or None
+        Innovations whose square exceeds this many predicted innovation variances are left out
+        of the adaptation (not of the update): such an innovation says the state is off (a
+        vehicle that went silent, a fault), not what the noise is, and feeding it to (15) makes
+        the filter distrust the very measurement that would correct it. None: no gate.
     """
 
     q_nominal: tuple[float, ...] = (1e-4, 1e-4, 1e-4)
@@ -107,6 +112,7 @@ class AekfSettings:
     eta_floor: float = 0.1
     v_floor: float = 0.1
     adaptive: bool = True
+    adaptation_gate: float | None = 16.0
 
     def __post_init__(self):
         q = np.asarray(self.q_nominal, dtype=float)
@@ -291,6 +297,18 @@ class AdaptiveEkf:
         self._P = self._prior_cov()
         return self.x, self.P
 
+    def add_process_noise(self, vehicle: int, cov: np.ndarray) -> None:
+        """Add ``cov`` (3x3, world frame) to the covariance of ``vehicle``'s pose (0-based).
+
+        For a prediction made with a guessed movement (its applied control was not received), the
+        uncertainty of the guess belongs to that vehicle only, not to the fleet's common gain.
+        """
+        s = slice(3 * vehicle, 3 * vehicle + 3)
+        cov = np.asarray(cov, dtype=float)
+        # part of the propagated covariance, so that re-adapting the gain in update() keeps it
+        self._propagated_cov[s, s] += cov
+        self._P[s, s] += cov
+
     def _prior_cov(self) -> np.ndarray:
         cov = self._propagated_cov + self._sigma_eta2 * self._q_nominal
         return 0.5 * (cov + cov.T)
@@ -390,10 +408,14 @@ class AdaptiveEkf:
         projected_q = np.einsum("ij,jk,ik->i", jac, self._q_nominal, jac)  # c Q_k c^T
         innov2 = innov * innov
         v_prev = np.array([self.measurement_variance(k) for k in keys])
+        predicted = propagated + self._sigma_eta2 * projected_q + v_prev
+        usable = np.ones(len(keys), bool)
+        if s.adaptation_gate is not None:
+            usable = innov2 <= s.adaptation_gate * predicted
 
         # Eq. (14) per measurement, then (16): the mean over measurements and the last l_eta
         # samples. The window holds per-sample means, which is (16) when p does not change.
-        informative = projected_q > _MIN_PROJECTED_Q
+        informative = (projected_q > _MIN_PROJECTED_Q) & usable
         if informative.any():
             eta_i = np.maximum(innov2 - v_prev - propagated, 0.0)[informative]
             self._eta_window.append(float(np.mean(eta_i / projected_q[informative])))
@@ -404,7 +426,9 @@ class AdaptiveEkf:
         # Eq. (15) with the gain just smoothed, then (17) per measurement identity, so an
         # estimate survives dropouts and reordering of the pair list.
         v_new = np.maximum(innov2 - propagated - self._sigma_eta2 * projected_q, 0.0)
-        for key, value in zip(keys, v_new.tolist(), strict=True):
+        for key, value, ok in zip(keys, v_new.tolist(), usable, strict=True):
+            if not ok:
+                continue
             window = self._v_windows.get(key)
             if window is None:
                 nominal = s.sigma_v0.variance(key[0])

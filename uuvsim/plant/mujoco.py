@@ -44,6 +44,9 @@ from uuvsim.resources import data_dir
 OCEAN_SCENE = ("slocum", "scene.xml")  # models/ folder and file whose world is the arena
 ACTUATORS = ("rudder", "battery", "pump")  # order of the command vector
 CC = 1e-6  # m^3 per cubic centimetre
+# Emergency drop weight: lead released on ESCAPE, worth this much buoyancy [cc]. It exceeds the
+# pump limit, so even a glider frozen at full dive ballast gains net positive buoyancy and rises.
+DROP_WEIGHT_CC = 750.0  # cc (0.77 kg of lead in sea water)
 
 
 @dataclass(frozen=True)
@@ -243,6 +246,7 @@ class MujocoPlant(Plant):
         self._command = np.zeros((n, 3))
         self._setpoint = np.zeros((n, 3))  # rate-limited set-points; pump column is the state
         self._frozen = np.zeros((n, 3), bool)
+        self._dropped = np.zeros(n)  # cc of buoyancy gained by releasing the drop weight
         self._volume = m.body_subtreemass[self._body] / self.rho  # m^3, neutral at zero pump
         self._groups = {}
         for i, v in enumerate(specs):
@@ -300,6 +304,57 @@ class MujocoPlant(Plant):
             if a not in ACTUATORS:
                 raise ValueError(f"unknown actuator '{a}'; expected one of {ACTUATORS}")
             self._frozen[i, ACTUATORS.index(a)] = frozen
+
+    def drop_weight(self, i: int) -> None:
+        """Release vehicle ``i``'s emergency drop weight (ESCAPE); it cannot be undone.
+
+        The weight is released by its own burn wire, so it works with frozen actuators: the
+        vehicle gains :data:`DROP_WEIGHT_CC` of buoyancy at the nose and rises to the surface.
+        """
+        self._dropped[i] = DROP_WEIGHT_CC
+
+    def weight_dropped(self, i: int) -> bool:
+        """True once vehicle ``i`` has released its drop weight."""
+        return bool(self._dropped[i] > 0)
+
+    def actuator_limits(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Travel and rate of vehicle ``i``'s actuators, in command order.
+
+        Returns
+        -------
+        low, high : ndarray, shape (3,)
+            Travel limits (rudder rad, battery m, pump cc).
+        rate : ndarray, shape (3,)
+            Rate limits (rad/s, m/s, cc/s).
+        """
+        return self._lo[i].copy(), self._hi[i].copy(), self._rate[i].copy()
+
+    def snapshot(self) -> dict:
+        """Return the complete simulation state, for :meth:`restore` (linearisation, what-ifs)."""
+        size = mujoco.mj_stateSize(self.model, mujoco.mjtState.mjSTATE_INTEGRATION)
+        state = np.empty(size)
+        mujoco.mj_getState(self.model, self.data, state, mujoco.mjtState.mjSTATE_INTEGRATION)
+        return {
+            "mujoco": state,
+            "command": self._command.copy(),
+            "setpoint": self._setpoint.copy(),
+            "frozen": self._frozen.copy(),
+            "dropped": self._dropped.copy(),
+            "t_target": self._t_target,
+        }
+
+    def restore(self, snap: dict) -> None:
+        """Return to a state taken by :meth:`snapshot`."""
+        mujoco.mj_setState(
+            self.model, self.data, snap["mujoco"], mujoco.mjtState.mjSTATE_INTEGRATION
+        )
+        self._command[:] = snap["command"]
+        self._setpoint[:] = snap["setpoint"]
+        self._frozen[:] = snap["frozen"]
+        self._dropped[:] = snap["dropped"]
+        self._t_target = snap["t_target"]
+        mujoco.mj_forward(self.model, self.data)
+        self.time = self.data.time
 
     def vehicle_state(self, i: int) -> VehicleState:
         """Return the true state of vehicle ``i`` (see :class:`VehicleState`)."""
@@ -380,7 +435,7 @@ class MujocoPlant(Plant):
                 v_body[idx],
                 omega[idx],
                 rudder[idx],
-                self._setpoint[idx, 2] * CC,
+                (self._setpoint[idx, 2] + self._dropped[idx]) * CC,
                 g_body[idx],
                 self._volume[idx],
                 immersion(pos[idx, 2], hydro.hull_radius),

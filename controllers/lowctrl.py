@@ -1,0 +1,471 @@
+"""LOWCTRL for a MuJoCo glider: heading, horizontal speed and a depth band.
+
+FORMCTRL asks every sample Ts for a normalised (v, s, w): a surge movement per sample, a sway
+(always 0: a glider cannot command it) and a yaw per sample. LOWCTRL flies it at its own, smaller
+sample time (``dt``, a divisor of Ts) with the glider's three actuators:
+
+* **Heading** (rudder). The heading reference ramps from the measured heading to heading + w over
+  the sample, which is what FORMCTRL's unicycle model predicts. A PID acts on the heading error
+  (derivative on the measured yaw rate, so a reference step does not kick the rudder), plus a
+  feed-forward of the reference turn rate. The integral holds the heading against steady yaw
+  moments (trim asymmetry, sheared currents). Gains are scheduled on the speed through water,
+  since the rudder's yaw rate per radian grows with it. With ``track = "course"`` the loop
+  instead steers the course over ground: the heading reference is the water-relative direction
+  that, with the vehicle's current estimate, gives the wanted ground track.
+* **Horizontal speed** (buoyancy engine, with the pitch held by the moving mass). The pump
+  magnitude is the steady-glide feed-forward ``(v / k_h)^2`` (speed ∝ √buoyancy) plus a PI on
+  the horizontal speed through the water; the sign of the pump follows the dive or climb. The
+  pitch is held at ±``glide_pitch_deg`` by the PID of :class:`uuvsim.glide.PitchController`.
+* **Depth band**. Dive to the lower depth, climb to the upper, and inflect ahead of each limit
+  by the distance the glider covers while the pump reverses, so the band is kept. The speed
+  integrator is frozen while the pump reverses (the horizontal speed collapses then; integrating
+  it would wind up). ``depth_target_m = 0`` surfaces the glider: climb at full pump, then float.
+* **Limits**. Rudder, battery and pump commands are clipped to the model's travel and moved at
+  most at its rate limits, as the plant does, so the anti-windup sees what is really applied.
+* **Faults and ESCAPE**. With a fault (set by the fault injector) LOWCTRL's built-in test
+  reports it and its integrators stop; the plant freezes the actuators. ``emergency=True`` (ESCAPE)
+  surfaces the vehicle; with failed actuators it releases the emergency drop weight.
+
+Gains come from a JSON file written by ``uuvsim tune`` (``controllers/gains/<vehicle>.json`` is
+the committed default), checked on load; a bad file is a :class:`~uuvsim.errors.UserError`
+naming the file and the field.
+
+Examples
+--------
+>>> from uuvsim.plant.mujoco import MujocoPlant
+>>> from uuvsim.units import FormationUnits
+>>> plant = MujocoPlant([("g", "slocum", 0.0, 0.0, 0.0, 10.0)], timestep=0.05)
+>>> ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0))
+>>> applied = ctrl.set_setpoint([0.3, 0.0, 0.0], depth_target_m=30.0)
+>>> for _ in range(4):
+...     plant.set_command(0, ctrl.tick())
+...     plant.advance(ctrl.dt)
+>>> ctrl.mode
+'dive'
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from uuvsim.errors import UserError
+from uuvsim.glide import PitchController
+
+GAINS_DIR = Path(__file__).resolve().parent / "gains"  # committed default gains, per vehicle
+SURFACE_DEPTH = 0.5  # m, shallower than this the glider is at the surface (antenna out)
+MIN_SPEED = 0.05  # m/s, below this the speed schedule and the rudder feed-forward saturate
+CURRENT_TAU = 60.0  # s, time constant of the low-pass current estimate
+INFLECT_TOL_CC = 20.0  # cc, the pump is "reversing" until this close to its command
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class HeadingGains(_Strict):
+    """Heading loop on the rudder, at the design speed through water."""
+
+    kp: float = Field(gt=0, description="rad rudder per rad heading error")
+    ki: float = Field(ge=0, description="rad rudder per rad s of heading error")
+    kd: float = Field(ge=0, description="rad rudder per rad/s of yaw-rate error")
+    turn_gain: float = Field(gt=0, description="steady yaw rate per rad rudder at design speed")
+    design_speed: float = Field(gt=0, description="speed through water of the design, m/s")
+    schedule_min: float = Field(0.5, gt=0, description="smallest gain-schedule factor")
+    schedule_max: float = Field(3.0, gt=0, description="largest gain-schedule factor")
+    max_turn_rate_deg_s: float = Field(3.0, gt=0, description="turn rate FORMCTRL may ask for")
+
+
+class SpeedGains(_Strict):
+    """Horizontal-speed loop on the pump magnitude."""
+
+    kp: float = Field(ge=0, description="cc per m/s of horizontal-speed error")
+    ki: float = Field(ge=0, description="cc per m of horizontal-speed error (per m/s s)")
+    reference_tau: float = Field(0.0, ge=0, description="first-order speed-reference filter, s")
+    k_horizontal: float = Field(gt=0, description="steady horizontal speed per sqrt(cc), m/s")
+    min_pump_cc: float = Field(gt=0, description="smallest pump magnitude flown, cc")
+    max_pump_cc: float = Field(gt=0, description="largest pump magnitude flown, cc")
+
+
+class PitchGains(_Strict):
+    """Pitch hold on the moving mass (see :class:`uuvsim.glide.PitchController`)."""
+
+    kp: float = Field(gt=0, description="m per rad")
+    ki: float = Field(ge=0, description="m per rad s")
+    kd: float = Field(ge=0, description="m s per rad")
+    glide_pitch_deg: float = Field(gt=5, lt=60, description="pitch magnitude of dives and climbs")
+
+
+class Gains(_Strict):
+    """A LOWCTRL gains file, as ``uuvsim tune`` writes it."""
+
+    vehicle: str
+    dt: float = Field(gt=0, description="LOWCTRL sample time the gains were designed for, s")
+    heading: HeadingGains
+    speed: SpeedGains
+    pitch: PitchGains
+    design: dict = Field(default_factory=dict, description="margins and steps, for the record")
+
+
+def gains_path(vehicle: str = "slocum") -> Path:
+    """The committed default gains file of ``vehicle``."""
+    return GAINS_DIR / f"{vehicle}.json"
+
+
+def load_gains(path: str | Path | None = None, vehicle: str = "slocum") -> Gains:
+    """Read and check a gains file.
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The file; default :func:`gains_path` of ``vehicle``.
+    vehicle : str
+        Vehicle model whose default file is read when ``path`` is None.
+
+    Returns
+    -------
+    Gains
+
+    Raises
+    ------
+    UserError
+        The file is missing, not JSON, or a field is missing or out of range; the message names
+        the file and the field.
+    """
+    path = Path(path) if path is not None else gains_path(vehicle)
+    try:
+        data = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise UserError(f"{path}: gains file not found; write one with 'uuvsim tune'") from None
+    except (OSError, json.JSONDecodeError) as err:
+        raise UserError(f"{path}: not a readable JSON gains file ({err})") from None
+    try:
+        return Gains.model_validate(data)
+    except ValidationError as err:
+        first = err.errors()[0]
+        field = ".".join(str(p) for p in first["loc"]) or "<root>"
+        got = "" if first["type"] == "missing" else f", got {first.get('input')!r}"
+        raise UserError(f"{path}: {field}: {first['msg']}{got}") from None
+
+
+def save_gains(gains: Gains, path: str | Path) -> Path:
+    """Write ``gains`` as JSON to ``path`` (folders are created) and return the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(gains.model_dump(), indent=2) + "\n")
+    return path
+
+
+def _wrap(angle: float) -> float:
+    """Angle in (-pi, pi]."""
+    return float(np.angle(np.exp(1j * angle)))
+
+
+class GliderLowLevelController:
+    """LOWCTRL of one MuJoCo glider (see the module docstring for the design).
+
+    Parameters
+    ----------
+    plant : uuvsim.plant.mujoco.MujocoPlant
+        The plant; only vehicle ``index``'s own state (AHRS, depth, flow and DVL) is read.
+    index : int
+        The vehicle's index in the plant.
+    units : FormationUnits
+        Conversion of FORMCTRL's normalised setpoints to SI.
+    gains : Gains, optional
+        Default: the committed file of the vehicle's model.
+    depth_band : (float, float)
+        Upper and lower depth of the dive cycle [m].
+    dt : float, optional
+        LOWCTRL sample time [s]; default the one the gains were designed for.
+    track : {"heading", "course"}
+        Steer the hull heading (FORMCTRL's theta is the heading) or the course over ground.
+
+    Attributes
+    ----------
+    fault : LowLevelFault or None
+        Set by the fault injector; a failed LOWCTRL stops acting.
+    mode : str
+        ``"dive"``, ``"climb"``, ``"surface"`` (climbing to it) or ``"surfaced"``.
+    """
+
+    def __init__(
+        self,
+        plant,
+        index: int,
+        units,
+        gains: Gains | None = None,
+        depth_band: tuple[float, float] = (10.0, 50.0),
+        dt: float | None = None,
+        track: Literal["heading", "course"] = "heading",
+    ):
+        self.plant = plant
+        self.index = index
+        self.units = units
+        model = plant.model_names[index]
+        self.gains = gains if gains is not None else load_gains(vehicle=model)
+        self.dt = float(dt if dt is not None else self.gains.dt)
+        upper, lower = (float(d) for d in depth_band)
+        if not 0 <= upper < lower:
+            raise UserError(f"depth band {depth_band}: expected 0 <= upper < lower [m]")
+        self.depth_band = (upper, lower)
+        if track not in ("heading", "course"):
+            raise UserError(f"track {track!r}: expected 'heading' or 'course'")
+        self.track = track
+        self.fault = None
+        self._lo, self._hi, self._rate = plant.actuator_limits(index)
+        p = self.gains.pitch
+        self._pitch = PitchController(kp=p.kp, ki=p.ki, kd=p.kd, travel=float(self._hi[1]))
+        s = plant.vehicle_state(index)
+        self._cmd = np.array([s.rudder, s.battery, s.pump_cc])
+        self._current = np.array(s.current, float)  # m/s, starts at the first reading
+        self.mode = "dive" if s.depth < lower else "climb"
+        self._band = self.depth_band
+        self._emergency = False
+        self._heading_i = 0.0  # rad s, heading-error integral
+        self._speed_i = 0.0  # m, speed-error integral
+        self._v_filtered: float | None = None  # m/s, pre-filtered speed reference
+        # Reference: heading ramps from _ref0 by _ref_turn over _ref_span seconds.
+        self._ref0 = s.heading
+        self._ref_turn = 0.0
+        self._ref_span = 0.0
+        self._ref_t = 0.0
+        self.speed_ref = self._speed_limits()[0]  # m/s, horizontal (ground along track if course)
+        self._course_ref = s.heading
+
+    # -- interface with the mission loop -----------------------------------------------------
+
+    def health(self) -> tuple[bool, bool]:
+        """Built-in test: (healthy, recoverable)."""
+        if self.fault is None:
+            return True, True
+        return False, self.fault.recoverable
+
+    def set_setpoint(self, setpoint, depth_target_m=None, emergency: bool = False) -> np.ndarray:
+        """Take FORMCTRL's setpoint for the next sample and return the control applied.
+
+        Parameters
+        ----------
+        setpoint : array_like, shape (3,)
+            Normalised (v, s, w): surge and sway movement per sample (formation units), yaw per
+            sample [rad]. Sway is ignored.
+        depth_target_m : float or (float, float), optional
+            From SURFACE: 0 (or less) surfaces; a positive depth inside the band flies the band,
+            one outside it centres the band on it; a pair (upper, lower) replaces the band; None
+            keeps the band.
+        emergency : bool
+            ESCAPE: surface, and release the drop weight if the actuators have failed.
+
+        Returns
+        -------
+        ndarray, shape (3,)
+            The normalised control the formation layer should take as applied: the setpoint
+            within what the glider can fly (v inside the speed envelope, s = 0, w within the
+            turn-rate limit), or zeros while LOWCTRL is failed.
+        """
+        sp = np.asarray(setpoint, float)
+        ts = self.units.sample_s
+        self._emergency = bool(emergency)
+        self._set_depth_target(depth_target_m)
+        if self.fault is not None:
+            if emergency:
+                self.plant.drop_weight(self.index)
+            return np.zeros(3)
+        v_lo, v_hi = self._speed_limits()
+        v = float(np.clip(sp[0] * self.units.length_m / ts, v_lo, v_hi))
+        w_max = np.radians(self.gains.heading.max_turn_rate_deg_s) * ts
+        w = float(np.clip(sp[2], -w_max, w_max))
+        s = self.plant.vehicle_state(self.index)
+        start = s.heading if self.track == "heading" else self._course(s)
+        self.set_reference(start + w, v, duration=ts)
+        return np.array([v * ts / self.units.length_m, 0.0, w])
+
+    def set_reference(self, heading: float, speed: float, duration: float = 0.0) -> None:
+        """Steer to ``heading`` [rad] (or course, see ``track``) at horizontal ``speed`` [m/s].
+
+        The reference ramps from the measured heading to ``heading`` over ``duration`` seconds;
+        ``duration = 0`` is a step. Used by :meth:`set_setpoint`, by the tuning and by tests.
+        """
+        s = self.plant.vehicle_state(self.index)
+        start = s.heading if self.track == "heading" else self._course(s)
+        self._ref0 = start
+        self._ref_turn = _wrap(heading - start)
+        self._ref_span = max(float(duration), 0.0)
+        self._ref_t = 0.0
+        self.speed_ref = float(speed)
+
+    def tick(self, dt: float | None = None) -> np.ndarray:
+        """One LOWCTRL sample: read the vehicle, return its command (rudder rad, battery m, cc)."""
+        dt = self.dt if dt is None else float(dt)
+        s = self.plant.vehicle_state(self.index)
+        if self.fault is not None:
+            # Failed: nothing is commanded (the actuators are frozen); forget the integrals so
+            # that a recovery starts bumpless from the state the vehicle is in then.
+            self._heading_i = self._speed_i = 0.0
+            self._pitch = PitchController(**self._pitch_args())
+            self._cmd = np.array([s.rudder, s.battery, s.pump_cc])
+            self.mode = "dive" if s.pitch < 0 else "climb"
+            return self._cmd.copy()
+        alpha = min(dt / CURRENT_TAU, 1.0)
+        self._current += alpha * (np.asarray(s.current) - self._current)
+        self._update_mode(s)
+        rudder = self._rudder(s, dt)
+        battery, pump = self._vertical(s, dt)
+        target = np.array([rudder, battery, pump])
+        # The model's travel and rate limits, as the plant applies them.
+        step = np.clip(target - self._cmd, -self._rate * dt, self._rate * dt)
+        self._cmd = np.clip(self._cmd + step, self._lo, self._hi)
+        self._ref_t += dt
+        return self._cmd.copy()
+
+    # -- read-outs ---------------------------------------------------------------------------
+
+    @property
+    def heading_ref(self) -> float:
+        """The heading (or course) reference now [rad]."""
+        if self._ref_span <= 0:
+            return _wrap(self._ref0 + self._ref_turn)
+        frac = min(self._ref_t / self._ref_span, 1.0)
+        return _wrap(self._ref0 + self._ref_turn * frac)
+
+    @property
+    def current_estimate(self) -> np.ndarray:
+        """The vehicle's low-pass estimate of the current (east, north) [m/s]."""
+        return self._current.copy()
+
+    # -- the loops ---------------------------------------------------------------------------
+
+    def _pitch_args(self) -> dict:
+        p = self.gains.pitch
+        return {"kp": p.kp, "ki": p.ki, "kd": p.kd, "travel": float(self._hi[1])}
+
+    def _speed_limits(self) -> tuple[float, float]:
+        sg = self.gains.speed
+        return sg.k_horizontal * np.sqrt(sg.min_pump_cc), sg.k_horizontal * np.sqrt(sg.max_pump_cc)
+
+    @staticmethod
+    def _course(s) -> float:
+        vx, vy = s.velocity_ground[:2]
+        if np.hypot(vx, vy) < MIN_SPEED:
+            return s.heading
+        return float(np.arctan2(vy, vx))
+
+    def _ref_rate(self) -> float:
+        if self._ref_span <= 0 or self._ref_t >= self._ref_span:
+            return 0.0
+        return self._ref_turn / self._ref_span
+
+    def _water_reference(self, s) -> tuple[float, float, float]:
+        """(heading, horizontal speed through water, turn rate) that fly the reference."""
+        rate = self._ref_rate()
+        if self.track == "heading":
+            return self.heading_ref, self.speed_ref, rate
+        # Course over ground: fly through the water the ground velocity minus the current.
+        chi = self.heading_ref
+        want = self.speed_ref * np.array([np.cos(chi), np.sin(chi)]) - self._current
+        v_lo, v_hi = self._speed_limits()
+        speed = float(np.clip(np.hypot(*want), v_lo, v_hi))
+        return float(np.arctan2(want[1], want[0])), speed, rate
+
+    def _set_depth_target(self, target) -> None:
+        upper, lower = self.depth_band
+        if target is None:
+            self._band = self.depth_band
+        elif np.ndim(target) == 1:
+            self._band = (float(target[0]), float(target[1]))
+        elif float(target) <= 0:
+            self._band = (0.0, 0.0)
+        elif upper <= float(target) <= lower:
+            self._band = self.depth_band  # the cruise depth lies in the band: fly the band
+        else:
+            half = 0.5 * (lower - upper)
+            top = max(float(target) - half, 2 * SURFACE_DEPTH)
+            self._band = (top, top + 2 * half)
+        if self._emergency:
+            self._band = (0.0, 0.0)
+
+    def _update_mode(self, s) -> None:
+        upper, lower = self._band
+        if lower <= 0:  # surface
+            if self.mode in ("dive", "climb"):
+                self.mode = "surface"
+            if self.mode == "surface" and s.depth < SURFACE_DEPTH:
+                self.mode = "surfaced"
+            return
+        if self.mode in ("surface", "surfaced"):
+            self.mode = "dive"
+        # Inflect early by the depth covered while the pump reverses (half the reversal time
+        # at the present vertical speed), so that the band is kept rather than overshot.
+        reversal = 2 * abs(s.pump_cc) / self._rate[2]
+        lead = 0.5 * reversal * abs(s.velocity_water[2])
+        if self.mode == "dive" and s.depth >= lower - lead:
+            self.mode = "climb"
+        elif self.mode == "climb" and s.depth <= upper + lead:
+            self.mode = "dive"
+
+    def _schedule(self, speed: float) -> float:
+        hg = self.gains.heading
+        factor = hg.design_speed / max(speed, MIN_SPEED)
+        return float(np.clip(factor, hg.schedule_min, hg.schedule_max))
+
+    def _rudder(self, s, dt: float) -> float:
+        hg = self.gains.heading
+        if self.mode == "surfaced":
+            self._heading_i = 0.0
+            return 0.0  # no flow over the rudder worth steering with
+        psi_ref, _, rate = self._water_reference(s)
+        error = _wrap(psi_ref - s.heading)
+        k = self._schedule(s.speed_through_water)
+        # Feed-forward: the rudder of a steady turn at the reference rate (yaw rate per rudder
+        # grows with speed, so the design-speed gain is scaled).
+        turn_gain = hg.turn_gain * max(s.speed_through_water, MIN_SPEED) / hg.design_speed
+        ff = rate / turn_gain
+        raw = ff + k * (hg.kp * error + hg.ki * self._heading_i + hg.kd * (rate - s.yaw_rate))
+        out = float(np.clip(raw, self._lo[0], self._hi[0]))
+        # The integral acts on what is tracked: the heading, or the course over ground (so a
+        # wrong current estimate or speed still leaves no steady course error).
+        if self.track == "course":
+            error = _wrap(self.heading_ref - self._course(s))
+        # Anti-windup: integrate only while the rudder is free or the error unwinds it.
+        if out == raw or np.sign(error) != np.sign(raw):
+            self._heading_i += error * dt
+        return out
+
+    def _vertical(self, s, dt: float) -> tuple[float, float]:
+        sg = self.gains.speed
+        pitch_mag = np.radians(self.gains.pitch.glide_pitch_deg)
+        if self.mode == "surfaced":
+            self._speed_i = 0.0
+            return 0.0, float(self._hi[2])  # float: full buoyancy, battery centred
+        _, v_want, _ = self._water_reference(s)
+        # Pre-filter the reference: a pump step alone overshoots in speed (the bladder at the
+        # nose also pitches the glider), the designed filter keeps the step within bounds.
+        a = dt / (sg.reference_tau + dt)
+        self._v_filtered = (
+            v_want
+            if self._v_filtered is None
+            else (self._v_filtered + a * (v_want - self._v_filtered))
+        )
+        v_ref = self._v_filtered
+        sign = 1.0 if self.mode in ("climb", "surface") else -1.0
+        if self.mode == "surface":
+            magnitude = float(self._hi[2])
+        else:
+            v_h = float(np.hypot(*s.velocity_water[:2]))
+            error = v_ref - v_h
+            ff = (v_ref / sg.k_horizontal) ** 2
+            raw = ff + sg.kp * error + sg.ki * self._speed_i
+            magnitude = float(np.clip(raw, sg.min_pump_cc, min(sg.max_pump_cc, self._hi[2])))
+            # While the pump reverses (an inflection) the horizontal speed collapses whatever
+            # the pump does: integrating that error would wind up.
+            reversing = sign * s.pump_cc < sg.min_pump_cc - INFLECT_TOL_CC
+            pitch_off = abs(s.pitch - sign * pitch_mag) > np.radians(5.0)
+            unwinding = magnitude == raw or np.sign(error) != np.sign(raw)
+            if not (reversing or pitch_off) and unwinding:
+                self._speed_i += error * dt
+        battery = self._pitch(sign * pitch_mag, s.pitch, dt)
+        return battery, sign * magnitude

@@ -1,0 +1,26 @@
+"""The bench's report structure on a tiny configuration (figures are not checked)."""
+
+import json
+
+from uuvsim.bench import BenchConfig, format_table, run_bench
+
+
+def test_bench_json_structure_on_a_tiny_configuration():
+    config = BenchConfig(
+        paper_samples=8, mpc_repeats=1, paper_runs=1, scaling_sizes=(2, 3), scaling_samples=4
+    )
+    report = json.loads(json.dumps(run_bench(config)))
+    mpc = report["mpc"]
+    for key in ("median_ms", "p99_ms", "baseline_median_ms", "speedup", "max_cost_rel_diff"):
+        assert key in mpc
+    assert mpc["problems"] > 0 and mpc["speedup"] > 0
+    assert report["paper_kinematic_s"] > 0
+    if report["mujoco"] is None:
+        assert report["mujoco_reason"]
+    else:
+        assert set(report["mujoco"]) >= {"raw_steps_per_s", "full_steps_per_s", "ratio"}
+    assert [row["n"] for row in report["scaling"]] == [2, 3]
+    for row in report["scaling"]:
+        assert row["per_agent_ms"] > 0 and row["total_s"] > 0
+        assert abs(row["per_agent_ms"] * row["n"] * row["samples"] / 1e3 - row["total_s"]) < 1e-9
+    assert "Scaling" in format_table(report)

@@ -1,0 +1,140 @@
+"""LOWCTRL on the MuJoCo glider: heading and speed steps, depth band, surfacing, faults."""
+
+import json
+
+import numpy as np
+import pytest
+
+from controllers.lowctrl import GliderLowLevelController, load_gains
+from uuvsim.agent.lowctrl import LowLevelFault
+from uuvsim.currents import CurrentField
+from uuvsim.errors import UserError
+from uuvsim.plant.mujoco import MujocoPlant
+from uuvsim.tune import heading_step, speed_step, step_figures
+from uuvsim.units import FormationUnits
+
+DT = 0.05  # s, physics step
+
+
+@pytest.fixture(scope="module")
+def gains():
+    return load_gains()
+
+
+@pytest.mark.parametrize("current", [(0.0, 0.0), (0.0, 0.1)])
+def test_30_deg_heading_step_settles_without_overshoot(gains, current):
+    # Heading east, the 0.1 m/s current (north) is a cross current.
+    t, y = heading_step(gains, 30.0, current=current, physics_dt=DT, pre=30.0, run=60.0)
+    f = step_figures(t, y, 30.0)
+    assert f.overshoot <= 10.0
+    assert f.settling_time < 30.0  # inside +-0.6 deg
+    assert abs(f.steady_state_error) < 0.6
+
+
+def test_30_deg_course_step_in_a_cross_current_settles(gains):
+    # Course over ground: the current estimate sets the crab angle, the integral the rest.
+    t, y = heading_step(
+        gains, 30.0, current=(0.0, 0.1), track="course", physics_dt=DT, pre=30.0, run=90.0
+    )
+    f = step_figures(t, y, 30.0, settling=0.05)
+    assert f.overshoot <= 10.0
+    assert f.settling_time < 45.0
+    assert abs(f.steady_state_error) < 1.5
+
+
+def test_a_speed_step_inside_the_envelope_is_tracked(gains):
+    t, y, v0 = speed_step(gains, 0.05, physics_dt=DT, pre=90.0, run=120.0)
+    f = step_figures(t, y, 0.05, settling=0.1)
+    assert 0.25 < v0 < 0.4
+    assert f.overshoot <= 10.0
+    assert f.settling_time < 60.0
+    assert abs(f.steady_state_error) < 0.003  # m/s
+
+
+def _fly(plant, ctrl, seconds, log=None):
+    for _ in range(int(round(seconds / ctrl.dt))):
+        plant.set_command(0, ctrl.tick())
+        plant.advance(ctrl.dt)
+        if log is not None:
+            log.append((plant.depths()[0], ctrl.mode))
+
+
+def test_depth_band_is_kept_with_inflections():
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 12.0)], timestep=DT, seabed_depth=200)
+    ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0), depth_band=(10, 30))
+    ctrl.set_setpoint([0.3, 0.0, 0.0])  # 0.3 m/s
+    log = []
+    _fly(plant, ctrl, 500.0, log)
+    depth = np.array([d for d, _ in log])
+    modes = [m for _, m in log]
+    switches = sum(a != b for a, b in zip(modes, modes[1:], strict=False))
+    assert switches >= 3  # dive, climb, dive, climb
+    assert depth.max() < 32.0 and depth[200:].min() > 8.0  # the band, give or take 2 m
+
+
+def test_surfacing_on_depth_target_zero():
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 20.0)], timestep=DT, seabed_depth=200)
+    ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0), depth_band=(10, 30))
+    ctrl.set_setpoint([0.3, 0.0, 0.0], depth_target_m=0.0)
+    _fly(plant, ctrl, 240.0)
+    assert ctrl.mode == "surfaced"
+    assert plant.depths()[0] < 0.5
+
+
+def test_escape_surfaces_a_frozen_glider_with_the_drop_weight():
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 20.0)], timestep=DT, seabed_depth=200)
+    ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0), depth_band=(10, 60))
+    ctrl.set_setpoint([0.3, 0.0, 0.0])
+    _fly(plant, ctrl, 60.0)  # diving at full dive ballast
+    ctrl.fault = LowLevelFault(recoverable=False)
+    plant.set_actuator_freeze(0, True)
+    assert ctrl.health() == (False, False)
+    applied = ctrl.set_setpoint([0.3, 0.0, 0.1], emergency=True)
+    assert np.all(applied == 0)
+    assert plant.weight_dropped(0)
+    _fly(plant, ctrl, 400.0)
+    assert plant.depths()[0] < 0.5
+
+
+def test_set_setpoint_returns_what_the_glider_flies():
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 20.0)], timestep=DT)
+    units = FormationUnits(30.0, 30.0)
+    ctrl = GliderLowLevelController(plant, 0, units)
+    assert np.allclose(ctrl.set_setpoint([0.3, 0.2, 0.5]), [0.3, 0.0, 0.5])
+    # Below the slowest glide and beyond the turn-rate limit (3 deg/s over 30 s = pi/2).
+    v, s, w = ctrl.set_setpoint([0.0, 0.0, 3.0])
+    assert v == pytest.approx(ctrl.gains.speed.k_horizontal * np.sqrt(50.0))
+    assert s == 0 and w == pytest.approx(np.pi / 2)
+    ctrl.fault = LowLevelFault(recoverable=True)
+    assert np.all(ctrl.set_setpoint([0.3, 0.0, 0.1]) == 0)
+
+
+def test_a_bad_gains_file_names_the_file_and_the_field(tmp_path, gains):
+    data = gains.model_dump()
+    data["heading"]["kp"] = -1.0
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(data))
+    with pytest.raises(UserError, match=r"bad\.json: heading\.kp"):
+        load_gains(path)
+    data["heading"]["kp"] = 1.0
+    del data["speed"]
+    path.write_text(json.dumps(data))
+    with pytest.raises(UserError, match=r"bad\.json: speed: Field required"):
+        load_gains(path)
+    path.write_text("{not json")
+    with pytest.raises(UserError, match="bad.json"):
+        load_gains(path)
+    with pytest.raises(UserError, match="uuvsim tune"):
+        load_gains(tmp_path / "missing.json")
+
+
+def test_same_inputs_same_flight():
+    def flight():
+        field = CurrentField.from_config({"kind": "uniform", "u": 0.05, "v": 0.1})
+        plant = MujocoPlant([("g", "slocum", 0, 0, 0, 15.0)], field, timestep=DT)
+        ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0))
+        ctrl.set_setpoint([0.3, 0.0, 0.3])
+        _fly(plant, ctrl, 30.0)
+        return plant.poses()
+
+    assert np.array_equal(flight(), flight())

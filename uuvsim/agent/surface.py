@@ -1,0 +1,51 @@
+"""SURFACE / EMERGE: when a vehicle climbs to the surface (paper §3.2, §3.3).
+
+Sample time: one formation sample. Inputs: the samples since the last emersion, an emergence
+order (from the divergence guard), the measured depth. Output: the depth wanted from LOWCTRL.
+
+The main leader surfaces every ``emerge_interval`` samples (EMERGE) for a GPS fix and the WAN,
+stays ``surface_samples`` at the surface and dives back to the cruise depth; an emergence order
+brings any vehicle up the same way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass
+class SurfaceFunction:
+    """SURFACE of one agent."""
+
+    cruise_depth: float  # m
+    emerge_interval: int | None  # samples; None: never on its own
+    surface_samples: int
+    at_surface_depth: float  # m: shallower than this counts as surfaced
+    last_emersion: int = 0
+    climbing: bool = False
+    surfaced_for: int = 0
+    emersions: int = 0
+
+    def order(self) -> None:
+        """Climb now (an emergence order)."""
+        self.climbing = True
+
+    def depth_target(self, k: int, depth: float, main_leader: bool) -> float:
+        """Depth to hold at sample ``k``."""
+        due = (
+            main_leader
+            and self.emerge_interval is not None
+            and k - self.last_emersion >= self.emerge_interval
+        )
+        if due and not self.climbing:
+            self.climbing = True
+        if not self.climbing:
+            return self.cruise_depth
+        if depth <= self.at_surface_depth:
+            if self.surfaced_for == 0:
+                self.emersions += 1
+            self.surfaced_for += 1
+            if self.surfaced_for > self.surface_samples:
+                self.climbing, self.surfaced_for, self.last_emersion = False, 0, k
+                return self.cruise_depth
+        return 0.0

@@ -1,0 +1,275 @@
+"""``uuvsim bench``: how fast the ND-MPC, the paper scenario, MuJoCo and large fleets run.
+
+(a) The ND-MPC: the problems met in a closed-loop run of the paper scenario are recorded, then the
+    same set is solved by the project's fast solver and by a plain CasADi-IPOPT baseline, each
+    solve timed around the call; medians, p99, their ratio and the largest relative difference in
+    optimal cost (over the problems both solved).
+(b) The kinematic paper scenario: wall time of whole runs (median).
+(c) The MuJoCo fleet: raw ``mj_step`` rate against the full stack, when the MuJoCo plant exists.
+(d) Scaling: wedge fleets of several sizes, cost per agent-sample and in total.
+
+Every figure is a median of repeats: the machine is shared and noisy.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from controllers.ndmpc import NdmpcProblem, NdmpcSettings
+
+#: IPOPT relaxes every bound by 1e-8 by default; the problems' L1 slacks (weight 1e3) turn that
+#: into a cost 4e-5 below the true optimum, a relative error above 1e-4 on the small costs of a
+#: settled formation. The baseline honours the bounds exactly, as the SQP backend does.
+EXACT_BOUNDS = {"ipopt.bound_relax_factor": 0.0}
+
+
+@dataclass
+class RecordedProblem:
+    """One ND-MPC problem as an agent posed it: the settings and the arguments of ``solve``."""
+
+    settings: NdmpcSettings
+    arguments: dict
+
+
+@dataclass
+class BenchConfig:
+    """What the bench runs; the defaults are the issue's figures, a test uses a tiny one."""
+
+    scenario: str = "paper_sect5"
+    fast_solver: str = "sqp"
+    baseline_solver: str = "ipopt"
+    mpc_repeats: int = 3
+    paper_runs: int = 3
+    paper_samples: int | None = None
+    scaling_sizes: tuple[int, ...] = (5, 10, 20, 50)
+    scaling_samples: int = 40
+    scaling_pattern: str = "wedge"
+    mujoco_steps: int = 2000
+    overrides: list[str] = field(default_factory=list)
+
+
+@contextlib.contextmanager
+def recording_problems():
+    """Record every :meth:`NdmpcProblem.solve` call made inside the block.
+
+    Yields the list that fills up with :class:`RecordedProblem`. The arguments are copied, so
+    later changes by the caller do not alter the record.
+    """
+    problems: list[RecordedProblem] = []
+    original = NdmpcProblem.solve
+
+    def solve(self, d, d_ref, leader_plan, **kwargs):
+        args = {"d": d, "d_ref": d_ref, "leader_plan": leader_plan, **kwargs}
+        copied = {k: None if v is None else np.array(v, copy=True) for k, v in args.items()}
+        for key in ("r_k",):
+            if key in copied and copied[key] is not None:
+                copied[key] = float(copied[key])
+        problems.append(RecordedProblem(self.settings, copied))
+        return original(self, d, d_ref, leader_plan, **kwargs)
+
+    NdmpcProblem.solve = solve
+    try:
+        yield problems
+    finally:
+        NdmpcProblem.solve = original
+
+
+def _scenario(config: BenchConfig, extra: list[str] = ()):
+    from uuvsim.scenario import load_scenario, scenario_path
+
+    overrides = list(config.overrides) + list(extra)
+    if config.paper_samples is not None:
+        overrides.append(f"mission.samples={config.paper_samples}")
+    return load_scenario(scenario_path(config.scenario), overrides)
+
+
+def record_paper_problems(config: BenchConfig) -> list[RecordedProblem]:
+    """The ND-MPC problems of one closed-loop run of the scenario (with its own solver)."""
+    from uuvsim.simulation import Simulation
+
+    scenario = _scenario(config)
+    with recording_problems() as problems:
+        Simulation(scenario).run()
+    return problems
+
+
+def compare_solvers(
+    problems: list[RecordedProblem], fast: str, baseline: str, repeats: int = 1
+) -> dict:
+    """Solve ``problems`` with two backends, interleaved so both see the same machine load.
+
+    Returns
+    -------
+    dict
+        ``median_ms``, ``p99_ms`` (fast), ``baseline_median_ms``, ``baseline_p99_ms``,
+        ``speedup`` (ratio of medians), ``max_cost_rel_diff`` (over problems both solved),
+        ``problems``, ``fast_failures``, ``baseline_failures``, ``fast_rescued`` (solved by the
+        fast backend's IPOPT rescue).
+    """
+    built: dict[tuple, NdmpcProblem] = {}
+
+    def problem(settings: NdmpcSettings, solver: str) -> NdmpcProblem:
+        key = (settings, solver)
+        if key not in built:
+            built[key] = NdmpcProblem(
+                dataclasses.replace(settings, solver=solver), ipopt_options=EXACT_BOUNDS
+            )
+        return built[key]
+
+    times = {fast: [], baseline: []}
+    results = {fast: [], baseline: []}
+    for rec in problems:
+        for solver in (fast, baseline):
+            mpc = problem(rec.settings, solver)
+            best = np.inf
+            for _ in range(max(repeats, 1)):
+                t0 = time.perf_counter()
+                sol = mpc.solve(**rec.arguments)
+                best = min(best, time.perf_counter() - t0)
+            # the best of a few repeats: what the solver costs, not what the neighbours took
+            times[solver].append(1e3 * best)
+            results[solver].append(sol)
+    fast_ms, base_ms = np.array(times[fast]), np.array(times[baseline])
+    rel = [
+        abs(a.cost - b.cost) / max(abs(b.cost), 1e-12)
+        for a, b in zip(results[fast], results[baseline], strict=True)
+        if a.success and b.success
+    ]
+    median, base_median = _median(fast_ms), _median(base_ms)
+    return {
+        "median_ms": median,
+        "p99_ms": _percentile(fast_ms, 99),
+        "baseline_median_ms": base_median,
+        "baseline_p99_ms": _percentile(base_ms, 99),
+        "speedup": base_median / median if median else None,
+        "max_cost_rel_diff": float(max(rel)) if rel else None,
+        "problems": len(problems),
+        "fast_failures": sum(not s.success for s in results[fast]),
+        "baseline_failures": sum(not s.success for s in results[baseline]),
+        "fast_rescued": sum("rescue" in s.status or "rejected" in s.status for s in results[fast]),
+    }
+
+
+def _median(values) -> float | None:
+    return float(np.median(values)) if len(values) else None
+
+
+def _percentile(values, q) -> float | None:
+    return float(np.percentile(values, q)) if len(values) else None
+
+
+def bench_mpc(config: BenchConfig) -> dict:
+    """(a): record the paper run's problems, then compare the fast solver with the baseline."""
+    problems = record_paper_problems(config)
+    return compare_solvers(problems, config.fast_solver, config.baseline_solver, config.mpc_repeats)
+
+
+def bench_paper(config: BenchConfig) -> dict:
+    """(b): median wall time of whole kinematic runs of the scenario with the fast solver."""
+    from uuvsim.simulation import Simulation
+
+    scenario = _scenario(config, [f"mpc.solver={config.fast_solver!r}".replace("'", '"')])
+    walls = []
+    for _ in range(max(config.paper_runs, 1)):
+        t0 = time.perf_counter()
+        Simulation(scenario).run()
+        walls.append(time.perf_counter() - t0)
+    return {"median_s": float(np.median(walls)), "runs": walls}
+
+
+def bench_mujoco(config: BenchConfig) -> tuple[dict | None, str]:
+    """(c): raw ``mj_step`` rate of the fleet model against the full stack.
+
+    Returns ``(None, reason)`` while the MuJoCo plant or its full stack is not available.
+    """
+    try:
+        import uuvsim.plant.mujoco as plant  # noqa: F401
+    except Exception as err:  # the plant is being written: any import failure means "not yet"
+        return None, f"uuvsim.plant.mujoco does not import: {type(err).__name__}: {err}"
+    return None, (
+        "the MuJoCo full stack (a scenario with plant.kind = 'mujoco' run end to end) is not "
+        "benchmarked yet: the plant's interface is still changing"
+    )
+
+
+def bench_scaling(config: BenchConfig) -> list[dict]:
+    """(d): fleets from a pattern, the fast solver; cost per agent-sample and total wall time."""
+    from uuvsim.patterns import pattern_scenario_data
+    from uuvsim.scenario import scenario_from_dict
+    from uuvsim.simulation import Simulation
+
+    rows = []
+    for n in config.scaling_sizes:
+        data = pattern_scenario_data(
+            n, config.scaling_pattern, samples=config.scaling_samples, solver=config.fast_solver
+        )
+        scenario = scenario_from_dict(data, f"<bench scaling n={n}>")
+        t0 = time.perf_counter()
+        result = Simulation(scenario).run()
+        total = time.perf_counter() - t0
+        samples = result.record.samples
+        rows.append(
+            {
+                "n": n,
+                "per_agent_ms": 1e3 * total / (n * samples),
+                "total_s": total,
+                "samples": samples,
+            }
+        )
+    return rows
+
+
+def run_bench(config: BenchConfig | None = None) -> dict:
+    """All four measurements as one JSON-ready dict (see the module docstring)."""
+    config = config or BenchConfig()
+    mpc = bench_mpc(config)
+    paper = bench_paper(config)
+    mujoco, reason = bench_mujoco(config)
+    scaling = bench_scaling(config)
+    return {
+        "mpc": mpc,
+        "paper_kinematic_s": paper["median_s"],
+        "paper_kinematic_runs_s": paper["runs"],
+        "mujoco": mujoco,
+        "mujoco_reason": reason if mujoco is None else None,
+        "scaling": scaling,
+        "config": dataclasses.asdict(config),
+    }
+
+
+def format_table(report: dict) -> str:
+    """The bench report as a readable table."""
+    m = report["mpc"]
+
+    def f(v, spec=".3f"):
+        return "-" if v is None else format(v, spec)
+
+    lines = [
+        f"ND-MPC on the paper's problems ({m['problems']} recorded; fast solver vs CasADi-IPOPT)",
+        f"  median      {f(m['median_ms'])} ms   vs {f(m['baseline_median_ms'])} ms",
+        f"  p99         {f(m['p99_ms'])} ms   vs {f(m['baseline_p99_ms'])} ms",
+        f"  speedup     {f(m['speedup'], '.1f')}x (medians)",
+        f"  cost diff   {f(m['max_cost_rel_diff'], '.1e')} (largest relative, both solved)",
+        f"  failures    {m['fast_failures']} vs {m['baseline_failures']}; "
+        f"{m['fast_rescued']} solved by the IPOPT rescue",
+        f"Kinematic paper scenario: {f(report['paper_kinematic_s'])} s (median wall)",
+    ]
+    mj = report["mujoco"]
+    if mj is None:
+        lines.append(f"MuJoCo fleet: not measured ({report['mujoco_reason']})")
+    else:
+        lines.append(
+            f"MuJoCo fleet: raw {mj['raw_steps_per_s']:.0f} steps/s, full stack "
+            f"{mj['full_steps_per_s']:.0f} steps/s (ratio {mj['ratio']:.2f})"
+        )
+    lines.append("Scaling        n   per agent-sample [ms]   total [s]")
+    for row in report["scaling"]:
+        lines.append(
+            f"           {row['n']:5d}   {row['per_agent_ms']:21.3f}   {row['total_s']:9.2f}"
+        )
+    return "\n".join(lines)

@@ -1,0 +1,91 @@
+"""Re-run LOC offline on a run's log: the same measurements and controls, another filter.
+
+The NetCDF log of a run holds, per sample and vehicle, the applied controls (``u_surge``,
+``u_sway``, ``u_yaw``), the measurements (``meas_heading``, ``meas_range`` to ``range_to``,
+``meas_gps_x``, ``meas_gps_y``) and the truth (``x``, ``y``, ``theta``), so any filter setting can
+be compared with another on identical data, free of the closed loop.
+
+Examples
+--------
+>>> from uuvsim.estimation.replay import replay  # doctest: +SKIP
+>>> est = replay(xr.open_dataset("out/trajectory.nc"), settings)  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from uuvsim.estimation.aekf import AdaptiveEkf, AekfSettings
+from uuvsim.estimation.models import Measurements
+
+
+def replay(
+    ds, settings: AekfSettings, initial_sigma: float = 0.03, start: np.ndarray | None = None
+) -> np.ndarray:
+    """Run a filter over a run's log; return its prior estimates, shape (samples, n, 3).
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A ``trajectory.nc`` log.
+    settings : AekfSettings
+        The filter to run (``adaptive`` chooses A-EKF or EKF).
+    initial_sigma : float
+        Standard deviation of the initial position, formation units.
+    start : ndarray (n, 3), optional
+        Initial estimate (formation units); default the true initial poses.
+    """
+    L = float(ds.attrs["length_unit_m"])
+    x = ds["x"].values / L
+    y = ds["y"].values / L
+    th = ds["theta"].values
+    m, n = x.shape
+    q0 = np.column_stack([x[0], y[0], th[0]]) if start is None else np.asarray(start)
+    p0 = np.tile([initial_sigma**2, initial_sigma**2, np.radians(5.0) ** 2], n)
+    ekf = AdaptiveEkf(q0.ravel(), p0, settings)
+    u = np.stack([ds["u_surge"].values, ds["u_sway"].values, ds["u_yaw"].values], axis=-1)
+    heading = ds["meas_heading"].values
+    rng = ds["meas_range"].values / L
+    to = ds["range_to"].values
+    gx, gy = ds["meas_gps_x"].values / L, ds["meas_gps_y"].values / L
+    out = np.full((m, n, 3), np.nan)
+    for k in range(m):
+        out[k] = ekf.x.reshape(n, 3)
+        pairs, ranges, gps_ids, gps = [], [], [], []
+        for i in range(n):
+            if to[k, i] > 0 and np.isfinite(rng[k, i]):
+                pairs.append((int(to[k, i]) - 1, i))
+                ranges.append(rng[k, i])
+            if np.isfinite(gx[k, i]):
+                gps_ids.append(i)
+                gps.append((gx[k, i], gy[k, i]))
+        ok = np.isfinite(heading[k])
+        ekf.update(
+            Measurements(
+                range_pairs=pairs,
+                ranges=ranges,
+                heading_ids=np.flatnonzero(ok).tolist(),
+                headings=heading[k][ok].tolist(),
+                gps_ids=gps_ids,
+                gps=np.array(gps).reshape(-1, 2),
+            )
+        )
+        step = np.nan_to_num(u[k])
+        ekf.predict(step.ravel())
+    return out
+
+
+def rmse_relative(ds, estimate: np.ndarray) -> float:
+    """RMSE of the estimated leader-follower offsets (formation units), from the log's leaders."""
+    L = float(ds.attrs["length_unit_m"])
+    q = np.stack([ds["x"].values / L, ds["y"].values / L], axis=-1)
+    lead = ds["leader"].values
+    sq = []
+    for k in range(q.shape[0]):
+        for i in range(q.shape[1]):
+            j = lead[k, i] - 1
+            if j >= 0:
+                true = q[k, j] - q[k, i]
+                est = estimate[k, j, :2] - estimate[k, i, :2]
+                sq.append(float(np.sum((true - est) ** 2)))
+    return float(np.sqrt(np.mean(sq)))

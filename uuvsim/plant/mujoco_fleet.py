@@ -1,0 +1,93 @@
+"""A scenario's fleet on the MuJoCo plant, each glider with its LOWCTRL.
+
+:func:`build_mujoco` is what the mission loop calls when ``scenario.plant.kind == "mujoco"``.
+Formation-unit poses become metres here through :class:`~uuvsim.units.FormationUnits`; the
+gliders start at the top of the depth band, at rest relative to the water.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from controllers.lowctrl import GliderLowLevelController, load_gains
+from uuvsim.currents import CurrentField
+from uuvsim.errors import ScenarioError
+from uuvsim.plant.mujoco import MujocoPlant, VehicleSpec
+from uuvsim.units import FormationUnits
+
+
+def _scenario_dir(scenario) -> Path | None:
+    src = Path(scenario.source)
+    return src.parent if src.suffix == ".toml" else None
+
+
+def build_mujoco(scenario, units: FormationUnits):
+    """The MuJoCo plant of ``scenario``, one LOWCTRL per vehicle, and LOWCTRL's sample time.
+
+    Parameters
+    ----------
+    scenario : uuvsim.scenario.Scenario
+        Validated scenario with ``plant.kind = "mujoco"``.
+    units : FormationUnits
+        The scenario's length unit and sample time.
+
+    Returns
+    -------
+    plant : MujocoPlant
+    lowctrl : list of GliderLowLevelController
+        In vehicle order.
+    lowctrl_dt : float
+        LOWCTRL sample time [s]; the sample time Ts is an integer multiple of it.
+
+    Raises
+    ------
+    ScenarioError
+        Ts is not a multiple of ``plant.lowctrl_dt_s``, or of ``plant.timestep_s``.
+    """
+    sc, p = scenario, scenario.plant
+    ticks = units.sample_s / p.lowctrl_dt_s
+    if abs(ticks - round(ticks)) > 1e-9 or round(ticks) < 1:
+        raise ScenarioError(
+            sc.source,
+            "plant.lowctrl_dt_s",
+            f"expected a divisor of the sample time {units.sample_s} s, got {p.lowctrl_dt_s}",
+        )
+    steps = p.lowctrl_dt_s / p.timestep_s
+    if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
+        raise ScenarioError(
+            sc.source,
+            "plant.timestep_s",
+            f"expected a divisor of plant.lowctrl_dt_s = {p.lowctrl_dt_s} s, got {p.timestep_s}",
+        )
+    base = _scenario_dir(sc)
+    current = CurrentField.from_config(sc.current, sc.source, base) if sc.current else None
+    upper, _ = p.depth_band_m
+    specs = []
+    for v in sc.vehicles:
+        x, y, heading = units.pose_to_si(v.initial)
+        specs.append(VehicleSpec(v.name, v.model, float(x), float(y), float(heading), upper))
+    plant = MujocoPlant(specs, current, timestep=p.timestep_s, seabed_depth=p.seabed_depth_m)
+    gains = {}
+    if p.gains is not None:
+        path = Path(p.gains)
+        if not path.is_absolute() and base is not None:
+            path = base / path
+        shared = load_gains(path)
+    lowctrl = []
+    for i, v in enumerate(sc.vehicles):
+        if p.gains is not None:
+            g = shared
+        else:
+            g = gains.setdefault(v.model, load_gains(vehicle=v.model))
+        lowctrl.append(
+            GliderLowLevelController(
+                plant,
+                i,
+                units,
+                gains=g,
+                depth_band=tuple(p.depth_band_m),
+                dt=p.lowctrl_dt_s,
+                track=p.track,
+            )
+        )
+    return plant, lowctrl, float(p.lowctrl_dt_s)
