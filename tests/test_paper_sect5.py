@@ -75,7 +75,7 @@ def test_f1_has_no_visible_effect(paper_run):
 def test_same_seed_same_metrics(paper_run):
     _, m = paper_run
     _, again = run_paper()
-    drop = {"wall_s", "mpc"}
+    drop = {"wall_s", "realtime_factor", "mpc"}
     assert {k: v for k, v in m.items() if k not in drop} == {
         k: v for k, v in again.items() if k not in drop
     }

@@ -44,7 +44,7 @@ _GM_BLOCK = 4096  # samples generated at a time, fixed so the stream never depen
 
 
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class NoCurrent(_Strict):

@@ -82,6 +82,10 @@ def compute_metrics(result: RunResult) -> dict:
         "interrupted": result.interrupted,
         "seed": sc.seed,
         "wall_s": round(result.wall_s, 4),
+        # simulated seconds per wall-clock second
+        "realtime_factor": (
+            round(m * result.units.sample_s / result.wall_s, 1) if result.wall_s > 0 else None
+        ),
         "sample_time_s": result.units.sample_s,
         "length_unit_m": result.units.length_m,
         "formation_tolerance": tol,

@@ -76,18 +76,13 @@ def parse_number(value: Any) -> Any:
     return value
 
 
-def _finite(value: float) -> float:
-    if not math.isfinite(value):
-        raise ValueError(f"expected a finite number, got {value!r}")
-    return value
-
-
 Number = Annotated[float, BeforeValidator(parse_number)]
 Pose = Annotated[tuple[Number, Number, Number], Field(description="x, y, theta")]
 
 
 class _Section(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    # allow_inf_nan=False: a NaN or infinity anywhere in a scenario is an input error at load
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class V0Path(_Section):

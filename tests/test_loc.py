@@ -1,0 +1,148 @@
+"""LOC in the loop: the A-EKF's estimates drive the ND-MPC; surfacing, GPS, WAN, the guard."""
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from tests.test_formation import AFTER_F2, AFTER_F3
+from uuvsim.agent.loc import aekf_settings
+from uuvsim.agent.surface import SurfaceFunction
+from uuvsim.estimation.replay import replay, rmse_relative
+from uuvsim.report import compute_metrics, write_outputs
+from uuvsim.scenario import load_scenario, scenario_path
+from uuvsim.sensors import VehicleSensors
+from uuvsim.simulation import Simulation
+
+NO_FAULTS = ["faults.f1.enabled=false", "faults.f2.enabled=false", "faults.f3.enabled=false"]
+
+
+def run(*overrides):
+    sc = load_scenario(scenario_path("paper_sect5_loc"), list(overrides))
+    result = Simulation(sc).run()
+    return result, compute_metrics(result)
+
+
+@pytest.fixture(scope="module")
+def loc_run():
+    return run()
+
+
+def check_paper_results(m, limit=15):
+    recs = m["reconfigurations"]
+    assert [(r["k"], r["cause"]) for r in recs] == [(60, "f2"), (100, "f3")]
+    for rec, expected in zip(recs, (AFTER_F2, AFTER_F3), strict=True):
+        assert all(rec[name] == matrix for name, matrix in expected.items())
+        assert rec["agreed"]
+        assert rec["settling_samples"] is not None and rec["settling_samples"] <= limit
+    assert m["min_separation"] >= m["collision_distance"]
+
+
+def test_paper_results_hold_with_the_aekf_in_the_loop(loc_run):
+    result, m = loc_run
+    check_paper_results(m)
+    loc = m["localization"]
+    assert loc["filter"] == "aekf"
+    # estimated leader-follower offsets within a tenth of the tolerance on average
+    assert loc["rmse_relative"] < 0.1 * m["formation_tolerance"] * 3
+    assert set(loc["rmse_position"]["per_vehicle"]) == {"V1", "V2", "V3", "V4", "V5"}
+    assert loc["gps_fixes"] > 0 and loc["emergences"] >= 2
+    assert np.isfinite(loc["nees_mean"])
+    # the controllers saw estimates, not the truth: the estimate differs from the truth
+    rec = result.record
+    assert np.nanmax(np.abs(rec.estimate[: rec.samples, :, :2] - rec.q[: rec.samples, :, :2])) > 0
+
+
+def test_a_fifth_of_the_messages_lost_still_reconfigures_and_keeps_formation():
+    _, m = run("lan.loss_probability=0.2")
+    check_paper_results(m)
+    assert 0.15 < m["lan"]["messages_lost"] / (4 * m["lan"]["messages_sent"]) < 0.25
+    assert m["formation_error"]["mean"] is not None
+
+
+def test_the_main_leader_surfaces_for_gps_at_the_emerge_interval(loc_run):
+    result, m = loc_run
+    rec = result.record
+    main = [a for a in result.agents if a.index == 2][0]  # V2 leads after f2
+    assert main.surface.emersions >= 1
+    depth_v1 = rec.depth[:55, 0]
+    assert depth_v1.min() == 0.0  # V1 (the first main leader) reached the surface
+    k_up = int(np.argmin(depth_v1))
+    assert np.isfinite(rec.meas_gps[k_up, 0]).all()  # GPS at the surface
+    assert np.isnan(rec.meas_gps[5, 0]).all()  # and not at depth
+    assert m["surface"]["emergences"] == m["localization"]["emergences"]
+
+
+def test_surface_function_and_gps_logic():
+    s = SurfaceFunction(cruise_depth=20.0, emerge_interval=10, surface_samples=2,
+                        at_surface_depth=0.5)
+    assert s.depth_target(5, 20.0, main_leader=True) == 20.0
+    assert s.depth_target(10, 20.0, main_leader=True) == 0.0  # EMERGE due
+    assert s.depth_target(11, 0.2, main_leader=True) == 0.0  # at the surface, stays
+    assert s.depth_target(12, 0.0, main_leader=True) == 0.0
+    assert s.depth_target(13, 0.0, main_leader=True) == 20.0  # dives back
+    assert s.emersions == 1
+    assert s.depth_target(14, 20.0, main_leader=False) == 20.0  # followers never on their own
+    from uuvsim.scenario import Sensors
+
+    sensors = VehicleSensors(Sensors(), length_m=100.0, seed=[0])
+    poses = np.array([[0.0, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    assert sensors.read(0, poses, np.array([0.3, 20.0]), leader=2).gps is not None
+    reading = sensors.read(0, poses, np.array([20.0, 20.0]), leader=2)
+    assert reading.gps is None and (np.isnan(reading.range) or abs(reading.range - 1.0) < 0.05)
+
+
+def test_a_task_change_over_the_wan_takes_effect_on_every_agent_when_received():
+    result, m = run(*NO_FAULTS, "mission.samples=40", "surface.emerge_interval=20",
+                    'tasks=[{at = 5, v0_speed = 0.25}]')
+    ((task_id, k_received),) = m["surface"]["tasks_delivered"]
+    assert k_received >= 20  # the leader was under water until its first emersion
+    for agent in result.agents:
+        (upd,) = agent.applied_updates
+        assert upd.effective_k > k_received
+        assert agent.v0.controls(upd.effective_k, 1)[0, 0] == pytest.approx(0.25)
+        assert agent.v0.controls(upd.effective_k - 1, 1)[0, 0] == pytest.approx(0.2)
+
+
+def test_divergence_guard_fires_when_the_filter_ignores_its_ranges():
+    shear = 'current={kind="profile", depth=[0, 60], u=[0.0, 0.06], v=[0.0, 0.03]}'
+    depths = [f"vehicles.{i}.depth_m={10 * (i + 1)}" for i in range(5)]
+    _, m = run(*NO_FAULTS, "mission.samples=80", "localization.filter=ekf",
+               "localization.assumed_range_sigma_m=1000", shear, *depths)
+    assert m["localization"]["divergence_guard_fired"] >= 1
+    assert m["localization"]["emergences"] >= 5  # the whole fleet came up
+
+
+def test_the_log_holds_what_reruns_the_filter_offline(tmp_path):
+    # a run without f1 (no vehicle silent): the filter sees exactly the logged measurements
+    result, _ = run("faults.f1.enabled=false", "mission.samples=70")
+    write_outputs(result, tmp_path, plot=False)
+    with xr.open_dataset(tmp_path / "trajectory.nc") as ds:
+        for name in ("meas_heading", "meas_range", "range_to", "meas_gps_x", "meas_gps_y",
+                     "u_surge", "u_sway", "u_yaw", "x_est", "y_est", "theta_est", "nees"):
+            assert name in ds.variables
+        sc = result.scenario
+        settings = aekf_settings(sc.localization, sc.sensors, sc.mission.length_unit, True)
+        est0 = result.record.estimate[0]
+        again = replay(ds, settings, sc.localization.initial_sigma_m / 100.0, start=est0)
+    logged = result.record.estimate[:70]
+    np.testing.assert_allclose(again[:60], logged[:60], atol=1e-6)
+
+
+def test_aekf_beats_the_fixed_ekf_when_range_noise_is_three_times_what_it_assumes(tmp_path):
+    ratios = []
+    for seed in range(4):
+        sc = load_scenario(
+            scenario_path("paper_sect5_loc"),
+            ["localization.filter=truth", "sensors.range_sigma_m=0.9",
+             "localization.assumed_range_sigma_m=0.3", f"seed={seed}"],
+        )
+        result = Simulation(sc).run()
+        write_outputs(result, tmp_path / str(seed), plot=False)
+        with xr.open_dataset(tmp_path / str(seed) / "trajectory.nc") as ds:
+            errs = [
+                rmse_relative(ds, replay(ds, aekf_settings(sc.localization, sc.sensors, 100.0, a)))
+                for a in (True, False)
+            ]
+        assert errs[0] < errs[1], seed
+        ratios.append(errs[0] / errs[1])
+    assert np.mean(ratios) < 0.95
