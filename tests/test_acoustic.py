@@ -59,8 +59,9 @@ def test_lan_counts_losses_and_bytes_per_agent():
         lan.send(k, 1, [Prediction(1, k, np.zeros((5, 3)))])
     summary = lan.summary(200)
     assert summary["messages_sent"] == 200
-    delivered = sum(len([m for m in lan.deliver(k, r) if m.sender == 1]) for k in range(201)
-                    for r in (2, 3))
+    delivered = sum(
+        len([m for m in lan.deliver(k, r) if m.sender == 1]) for k in range(201) for r in (2, 3)
+    )
     assert delivered + summary["messages_lost"] == 400  # every (message, receiver) accounted
     assert 0.4 < summary["messages_lost"] / 400 < 0.6
     assert summary["bytes_per_agent_per_sample"][0] == pytest.approx(64)

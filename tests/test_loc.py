@@ -73,8 +73,9 @@ def test_the_main_leader_surfaces_for_gps_at_the_emerge_interval(loc_run):
 
 
 def test_surface_function_and_gps_logic():
-    s = SurfaceFunction(cruise_depth=20.0, emerge_interval=10, surface_samples=2,
-                        at_surface_depth=0.5)
+    s = SurfaceFunction(
+        cruise_depth=20.0, emerge_interval=10, surface_samples=2, at_surface_depth=0.5
+    )
     assert s.depth_target(5, 20.0, main_leader=True) == 20.0
     assert s.depth_target(10, 20.0, main_leader=True) == 0.0  # EMERGE due
     assert s.depth_target(11, 0.2, main_leader=True) == 0.0  # at the surface, stays
@@ -92,8 +93,12 @@ def test_surface_function_and_gps_logic():
 
 
 def test_a_task_change_over_the_wan_takes_effect_on_every_agent_when_received():
-    result, m = run(*NO_FAULTS, "mission.samples=40", "surface.emerge_interval=20",
-                    'tasks=[{at = 5, v0_speed = 0.25}]')
+    result, m = run(
+        *NO_FAULTS,
+        "mission.samples=40",
+        "surface.emerge_interval=20",
+        "tasks=[{at = 5, v0_speed = 0.25}]",
+    )
     ((task_id, k_received),) = m["surface"]["tasks_delivered"]
     assert k_received >= 20  # the leader was under water until its first emersion
     for agent in result.agents:
@@ -106,8 +111,14 @@ def test_a_task_change_over_the_wan_takes_effect_on_every_agent_when_received():
 def test_divergence_guard_fires_when_the_filter_ignores_its_ranges():
     shear = 'current={kind="profile", depth=[0, 60], u=[0.0, 0.06], v=[0.0, 0.03]}'
     depths = [f"vehicles.{i}.depth_m={10 * (i + 1)}" for i in range(5)]
-    _, m = run(*NO_FAULTS, "mission.samples=80", "localization.filter=ekf",
-               "localization.assumed_range_sigma_m=1000", shear, *depths)
+    _, m = run(
+        *NO_FAULTS,
+        "mission.samples=80",
+        "localization.filter=ekf",
+        "localization.assumed_range_sigma_m=1000",
+        shear,
+        *depths,
+    )
     assert m["localization"]["divergence_guard_fired"] >= 1
     assert m["localization"]["emergences"] >= 5  # the whole fleet came up
 
@@ -117,8 +128,20 @@ def test_the_log_holds_what_reruns_the_filter_offline(tmp_path):
     result, _ = run("faults.f1.enabled=false", "mission.samples=70")
     write_outputs(result, tmp_path, plot=False)
     with xr.open_dataset(tmp_path / "trajectory.nc") as ds:
-        for name in ("meas_heading", "meas_range", "range_to", "meas_gps_x", "meas_gps_y",
-                     "u_surge", "u_sway", "u_yaw", "x_est", "y_est", "theta_est", "nees"):
+        for name in (
+            "meas_heading",
+            "meas_range",
+            "range_to",
+            "meas_gps_x",
+            "meas_gps_y",
+            "u_surge",
+            "u_sway",
+            "u_yaw",
+            "x_est",
+            "y_est",
+            "theta_est",
+            "nees",
+        ):
             assert name in ds.variables
         sc = result.scenario
         settings = aekf_settings(sc.localization, sc.sensors, sc.mission.length_unit, True)
@@ -133,8 +156,12 @@ def test_aekf_beats_the_fixed_ekf_when_range_noise_is_three_times_what_it_assume
     for seed in range(4):
         sc = load_scenario(
             scenario_path("paper_sect5_loc"),
-            ["localization.filter=truth", "sensors.range_sigma_m=0.9",
-             "localization.assumed_range_sigma_m=0.3", f"seed={seed}"],
+            [
+                "localization.filter=truth",
+                "sensors.range_sigma_m=0.9",
+                "localization.assumed_range_sigma_m=0.3",
+                f"seed={seed}",
+            ],
         )
         result = Simulation(sc).run()
         write_outputs(result, tmp_path / str(seed), plot=False)

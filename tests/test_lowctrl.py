@@ -103,7 +103,7 @@ def test_set_setpoint_returns_what_the_glider_flies():
     assert np.allclose(ctrl.set_setpoint([0.3, 0.2, 0.5]), [0.3, 0.0, 0.5])
     # Below the slowest glide and beyond the turn-rate limit (3 deg/s over 30 s = pi/2).
     v, s, w = ctrl.set_setpoint([0.0, 0.0, 3.0])
-    assert v == pytest.approx(ctrl.gains.speed.k_horizontal * np.sqrt(50.0))
+    assert v == pytest.approx(ctrl.gains.speed.k_horizontal * np.sqrt(ctrl.gains.speed.min_pump_cc))
     assert s == 0 and w == pytest.approx(np.pi / 2)
     ctrl.fault = LowLevelFault(recoverable=True)
     assert np.all(ctrl.set_setpoint([0.3, 0.0, 0.1]) == 0)

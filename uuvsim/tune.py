@@ -73,7 +73,9 @@ SPEED_STEP = 0.05  # m/s, up from the trim speed: inside the envelope
 HEADING_RUN = 120.0  # s, flown after the heading step
 SPEED_RUN = 240.0  # s, flown after the speed step
 PRE_STEP = 60.0  # s, flown at the trim before a nonlinear step
-MIN_PUMP_CC = 50.0  # cc, slowest glide flown (0.15 m/s horizontal at 26 deg)
+# Slowest glide flown: 0.093 m/s horizontal at 26 deg. Full rudder still turns the glider at
+# about 2.6 deg/s there, above the 2 deg/s a formation asks for.
+MIN_PUMP_CC = 20.0  # cc
 MAX_PUMP_CC = 450.0  # cc, fastest (0.44 m/s), leaving the last 50 cc of the pump as margin
 MAX_TURN_RATE_DEG_S = 3.0  # deg/s, about half the full-rudder turn rate at nominal speed
 

@@ -1,0 +1,63 @@
+"""The Sect. 5 mission flown by MuJoCo gliders, shortened for CI (issue 4).
+
+The first 78 samples of ``scenarios/paper_sect5_mujoco.toml``: the fleet forms up, f1 silences
+V2's modem (no reconfiguration), f2 freezes V1 at k = 55 and the fleet rearranges at k = 60 and
+re-forms; the run stops before V1 recovers (k = 80) and before f3 (k = 95). The run is
+deterministic, so these samples are exactly those of the full mission.
+"""
+
+import numpy as np
+import pytest
+
+from tests.test_formation import AFTER_F2
+from uuvsim.agent.module import AgentStatus
+from uuvsim.report import compute_metrics
+from uuvsim.scenario import load_scenario, scenario_path
+from uuvsim.simulation import Simulation
+
+SAMPLES = 78  # k = 60 + 15 samples to re-form + 3 samples held
+
+
+@pytest.fixture(scope="module")
+def mission():
+    scenario = load_scenario(scenario_path("paper_sect5_mujoco"), [f"mission.samples={SAMPLES}"])
+    result = Simulation(scenario).run()
+    return result, compute_metrics(result)
+
+
+def test_the_fleet_forms_up_without_collisions(mission):
+    _, m = mission
+    assert m["plant"] == "mujoco" and m["complete"] and m["samples"] == SAMPLES
+    assert m["initial_settling_samples"] is not None and m["initial_settling_samples"] < 55
+    assert m["min_separation"] >= m["collision_distance"]
+
+
+def test_f2_rearranges_as_on_the_kinematic_plant_and_the_fleet_reforms(mission):
+    _, m = mission
+    (rec,) = m["reconfigurations"]
+    assert (rec["k"], rec["cause"], rec["vehicle"]) == (60, "f2", "V1")
+    assert rec["slots"] == {"1": "V2", "2": "V4", "3": "V3", "4": "V1", "5": "V5"}
+    for name, matrix in AFTER_F2.items():
+        assert rec[name] == matrix, name
+    assert rec["agreed"]
+    assert rec["settling_samples"] is not None and rec["settling_samples"] <= 20
+    faults = {f["name"]: f for f in m["faults"]}
+    assert not faults["f1"]["reconfigured"]
+
+
+def test_a_frozen_glider_flies_on_its_frozen_actuators(mission):
+    result, _ = mission
+    rec = result.record
+    frozen = slice(56, 60)
+    assert np.all(rec.fault_state[frozen, 0] == AgentStatus.VEHICLE_FAULT)
+    assert np.all(rec.u[frozen, 0] == 0)  # FORMCTRL applies nothing ...
+    step = np.linalg.norm(np.diff(rec.q[55:60, 0, :2], axis=0), axis=-1)
+    assert np.all(step > 0.02)  # ... but the glider moves on its frozen actuators
+
+
+def test_metrics_carry_the_realtime_factor(mission):
+    result, m = mission
+    simulated = m["samples"] * m["sample_time_s"]
+    assert m["realtime_factor"] == pytest.approx(simulated / result.wall_s, rel=0.01)
+    assert m["realtime_factor"] > 0
+    assert m["mpc"]["solves"] > 0
