@@ -214,3 +214,63 @@ def test_live_recorder(plant_kind, tmp_path):
     _, frames = _frames(out)
     assert len(frames) == 13
     assert all(f.std() > 5 for f in frames)
+
+
+def test_cli_run_with_video(tmp_path):
+    from uuvsim.cli import main
+
+    out = tmp_path / "run.mp4"
+    code = main(
+        [
+            "run",
+            "--out",
+            str(tmp_path / "out"),
+            "--set",
+            "mission.samples=6",
+            "--no-plot",
+            "--quiet",
+            "--video",
+            str(out),
+            "--width",
+            "128",
+            "--height",
+            "72",
+            "--fps",
+            "2",
+            "--seconds-per-second",
+            "100",
+        ]
+    )
+    assert code == 0
+    assert (tmp_path / "out" / "metrics.json").exists()
+    _, frames = _frames(out)
+    # 5 samples of Ts = 100 s at 2 frames per 100 simulated s, both ends included
+    assert len(frames) == frame_count(500.0, 2.0, 100.0) == 11
+    assert all(f.std() > 5 for f in frames)
+
+
+def test_camera_frames_the_fleet_at_any_scale():
+    from uuvsim.render.scene import CameraRig, FrameState, auto_magnification
+
+    wedge = np.array([[0, 0], [-1, 1], [-1, -1], [-2, 2], [-2, -2]], float)
+    distances = []
+    for spacing in (1.41, 141.0, 1410.0):
+        pos = np.column_stack([wedge * spacing / np.sqrt(2), np.full(5, -5.0)])
+        fs = FrameState(
+            0,
+            0.0,
+            1,
+            pos,
+            np.zeros(5),
+            np.zeros(5, int),
+            np.zeros(5, int),
+            np.arange(1, 6),
+            None,
+            [pos[i : i + 1] for i in range(5)],
+        )
+        mag = auto_magnification(spacing)
+        rig = CameraRig("follow", spacing_m=spacing, glider_length_m=1.5 * mag)
+        distances.append(rig.target(fs)[3] / spacing)
+    # the same picture at 1 m and 1 km spacing once gliders are magnified (true size at 1 m)
+    assert distances[1] == pytest.approx(distances[2], rel=0.02)
+    assert 2.0 < distances[1] < 6.0

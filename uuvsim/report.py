@@ -201,7 +201,9 @@ def write_outputs(result: RunResult, out_dir: Path, plot: bool = True) -> dict:
     tmp.write_text(json.dumps(metrics, indent=2) + "\n")
     tmp.replace(out_dir / METRICS_NAME)
     if plot and result.record.samples:
+        from uuvsim.figures import write_figures
         from uuvsim.plots import plot_trajectories
 
         plot_trajectories(result, out_dir / PLOT_NAME)
+        write_figures(result, out_dir)  # formation error, depth (if it varies), LAN use
     return metrics

@@ -18,6 +18,22 @@ def add_arguments(parser) -> None:
         help="scenario file, or the name of one in scenarios/ (default: paper_sect5)",
     )
     parser.add_argument("--out", default="out.mp4", help="video file to write (default: out.mp4)")
+    add_video_arguments(parser)
+    parser.add_argument("--no-hud", action="store_true", help="no counter, legend or captions")
+    parser.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    parser.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario value by dotted path, e.g. faults.f1.enabled=false",
+    )
+    parser.add_argument("--quiet", action="store_true", help="no progress bars or summary")
+
+
+def add_video_arguments(parser) -> None:
+    """Add the options of how a video is made (size, rate, camera, scales) to ``parser``."""
     parser.add_argument("--width", type=int, default=1280, help="frame width (default: 1280)")
     parser.add_argument("--height", type=int, default=720, help="frame height (default: 720)")
     parser.add_argument("--fps", type=float, default=25.0, help="video frame rate (default: 25)")
@@ -41,7 +57,7 @@ def add_arguments(parser) -> None:
         default=None,
         metavar="M",
         help="metres drawn per formation unit for gliders placed at kinematic poses (default: "
-        "the scenario's length unit, at least 4 m so that gliders do not overlap)",
+        "the scenario's length unit, at least 2.5 m so that gliders do not overlap)",
     )
     parser.add_argument(
         "--trail",
@@ -55,19 +71,9 @@ def add_arguments(parser) -> None:
         type=float,
         default=None,
         metavar="X",
-        help="draw gliders X times larger than life (default: about 5%% of the frame width)",
+        help="draw gliders X times larger than life (default: chosen from the formation "
+        "spacing, a glider about a quarter of it; 24 at 141 m)",
     )
-    parser.add_argument("--no-hud", action="store_true", help="no counter, legend or captions")
-    parser.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario value by dotted path, e.g. faults.f1.enabled=false",
-    )
-    parser.add_argument("--quiet", action="store_true", help="no progress bars or summary")
 
 
 def options_from_args(args):
@@ -83,8 +89,27 @@ def options_from_args(args):
         display_scale_m=args.display_scale,
         trail_s=args.trail,
         glider_scale=args.glider_scale,
-        hud=not args.no_hud,
+        hud=not getattr(args, "no_hud", False),
     ).validated()
+
+
+def live_video(scenario) -> bool:
+    """Whether a run of ``scenario`` is rendered as it goes (a MuJoCo plant: true attitudes).
+
+    A kinematic run is rendered from its record afterwards, interpolated between samples, which
+    is smoother than the one pose per sample the kinematic plant has at each tick.
+    """
+    return getattr(scenario.plant, "kind", "kinematic") == "mujoco"
+
+
+def describe(summary) -> str:
+    """One line about a video written."""
+    return (
+        f"wrote {summary.path}: {summary.frames} frames {summary.width}x{summary.height} at "
+        f"{summary.fps:g} fps ({summary.frames / summary.fps:.1f} s, 1 s = "
+        f"{summary.seconds_per_second:g} simulated s), rendered at {summary.render_fps:.1f} "
+        f"frames/s with {summary.backend}"
+    )
 
 
 def run(args) -> int:
@@ -112,10 +137,7 @@ def run(args) -> int:
     # A MuJoCo run is rendered live from its plant (true attitudes, control surfaces); a
     # kinematic run from its record afterwards, interpolated between samples, which is smoother
     # than the one pose per sample the kinematic plant has at each tick.
-    live = (
-        "on_tick" in inspect.signature(sim.run).parameters
-        and getattr(scenario.plant, "kind", "kinematic") == "mujoco"
-    )
+    live = "on_tick" in inspect.signature(sim.run).parameters and live_video(scenario)
     sim_bar = tqdm(total=scenario.mission.samples, desc="simulate", unit="sample", disable=not show)
     frame_bar = tqdm(desc="render", unit="frame", disable=not show)
     try:
@@ -145,10 +167,5 @@ def run(args) -> int:
         print("uuvsim render: no frame was rendered", file=sys.stderr)
         return 1
     if not args.quiet:
-        print(
-            f"wrote {summary.path}: {summary.frames} frames {summary.width}x{summary.height} at "
-            f"{summary.fps:g} fps ({summary.frames / summary.fps:.1f} s, 1 s = "
-            f"{summary.seconds_per_second:g} simulated s), rendered at {summary.render_fps:.1f} "
-            f"frames/s with {summary.backend}"
-        )
+        print(describe(summary))
     return 0

@@ -29,6 +29,15 @@ def add_arguments(parser) -> None:
     )
     parser.add_argument("--no-plot", action="store_true", help="skip the plots")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
+    parser.add_argument(
+        "--video",
+        default=None,
+        metavar="FILE.mp4",
+        help="also render a video of the run (H.264 MP4, offscreen; see uuvsim render)",
+    )
+    from uuvsim.commands.render import add_video_arguments
+
+    add_video_arguments(parser)
 
 
 def run(args) -> int:
@@ -45,6 +54,18 @@ def run(args) -> int:
         overrides.append(f"seed={args.seed}")
     scenario = load_scenario(scenario_path(args.scenario), overrides)
     out = Path(args.out)
+    recorder = video_options = None
+    if args.video:
+        # The OpenGL backend must be chosen before the plant loads MuJoCo.
+        from uuvsim.commands.render import live_video, options_from_args
+        from uuvsim.render import LiveRecorder, select_backend
+
+        video_options = options_from_args(args)
+        choice = select_backend()
+        if not args.quiet:
+            print(f"uuvsim run: OpenGL backend {choice.describe()}", file=sys.stderr)
+        if live_video(scenario):
+            recorder = LiveRecorder(args.video, video_options)
     sim = Simulation(scenario)
     bar = tqdm(
         total=scenario.mission.samples,
@@ -52,17 +73,31 @@ def run(args) -> int:
         unit="sample",
         disable=args.quiet or not sys.stderr.isatty(),
     )
+    video = None
     try:
-        result = sim.run(progress=lambda k: bar.update(1))
+        if recorder is not None:
+            result = sim.run(progress=lambda k: bar.update(1), on_tick=recorder.on_tick)
+        else:
+            result = sim.run(progress=lambda k: bar.update(1))
     except SimulationError:
         if sim.partial_result is not None:
             write_outputs(sim.partial_result, out, plot=False)
         raise
     finally:
         bar.close()
+        if recorder is not None:
+            video = recorder.close()
     metrics = write_outputs(result, out, plot=not args.no_plot)
+    if video_options is not None and recorder is None:
+        from uuvsim.render import render_result
+
+        video = render_result(result, args.video, video_options)
     if not args.quiet:
         print(_summary(metrics, out))
+        if video is not None:
+            from uuvsim.commands.render import describe
+
+            print(f"  {describe(video)}")
     if result.interrupted:
         print(f"uuvsim run: {result.interrupted}; partial log written to {out}", file=sys.stderr)
         return 130

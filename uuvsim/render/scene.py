@@ -49,10 +49,10 @@ VEHICLE_RGB = (
 INJECTED_TEXT = {1: "modem silent", 2: "stopped"}  # record.injected codes, before detection
 INJECTED_STATE = {1: AgentStatus.COMMUNICATION_FAULT, 2: AgentStatus.VEHICLE_FAULT}
 HULL_GEOMS = ("hull", "nose", "tail")  # geoms of a vehicle's MJCF tinted by its state
-GLIDER_LENGTH_M = 1.5  # sets the scale of beacons and the chase camera
+GLIDER_LENGTH_M = 1.5  # true length of a glider; times the magnification, the scale of symbols
 FAULT_EMISSION = 0.6  # a faulty hull glows a little, so its colour survives the dim water
 CAPTION_HOLD_S = 3.0  # video seconds a new event stays as the big caption
-GLIDER_SCREEN_FRACTION = 0.05  # auto magnification: a glider about this share of frame width
+GLIDER_SPACING_FRACTION = 0.25  # auto magnification: a glider drawn this share of the spacing
 EVENT_LOG_LINES = 6
 
 
@@ -315,17 +315,42 @@ class FleetPainter:
             cy += lh
 
 
-def auto_magnification(camera_distance: float, fovy_deg: float, aspect: float) -> float:
-    """How much larger than life to draw gliders so that one spans a readable share of the frame.
+def auto_magnification(spacing_m: float) -> float:
+    """How much larger than life to draw gliders so that they read at formation spacing.
 
-    Never below 1, rounded to a whole number so that the HUD can state it.
+    A glider is drawn about :data:`GLIDER_SPACING_FRACTION` (a quarter) of the distance between
+    a leader and its followers: large enough to see its wings and colour from a camera that
+    frames the whole fleet, small enough that neighbours seldom seem to touch. Never below 1,
+    rounded to a whole number (to two significant digits above 100) so that the HUD can state
+    it.
+
+    Parameters
+    ----------
+    spacing_m : float
+        Typical leader-follower distance as drawn [m].
+
+    Returns
+    -------
+    float
+        The magnification.
+
+    Examples
+    --------
+    >>> auto_magnification(141.4), auto_magnification(5.6), auto_magnification(1414.0)
+    (24.0, 1.0, 240.0)
     """
-    width = 2.0 * camera_distance * np.tan(np.radians(fovy_deg) / 2) * aspect
-    return float(max(1.0, np.round(GLIDER_SCREEN_FRACTION * width / GLIDER_LENGTH_M)))
+    mag = GLIDER_SPACING_FRACTION * float(spacing_m) / GLIDER_LENGTH_M
+    if mag <= 1.0:
+        return 1.0
+    digits = max(0, int(np.floor(np.log10(mag))) - 1)
+    return float(np.round(mag, -digits))
 
 
 class CameraRig:
     """A free camera that frames the fleet, smoothed over video time.
+
+    Every distance is set by the fleet's own lengths (its spread, its formation spacing and the
+    drawn glider length), so the picture is the same whether a formation unit is 1 m or 1 km.
 
     Parameters
     ----------
@@ -334,40 +359,89 @@ class CameraRig:
         north up) or ``chase`` (close behind the formation's lead vehicle).
     tau_s : float
         Smoothing time constant [video s]: the camera eases rather than jumps.
+    spacing_m : float
+        Typical leader-follower distance as drawn [m]: the least the camera frames.
+    glider_length_m : float
+        A glider's drawn length (true length times the magnification) [m].
+    fovy_deg : float
+        Vertical field of view of the free camera [deg] (the model's ``visual/global/fovy``).
+    aspect : float
+        Frame width over height.
     """
 
     MODES = ("follow", "top", "chase")
+    ELEVATION = {"follow": -32.0, "top": -89.5, "chase": -14.0}
+    MARGIN = 1.15  # the fleet spans at most 1 / MARGIN of the frame's width
+    MARGIN_UP = 1.6  # and of its height: the HUD takes strips at the top and the bottom
 
-    def __init__(self, mode: str = "follow", tau_s: float = 0.4):
+    def __init__(
+        self,
+        mode: str = "follow",
+        tau_s: float = 0.4,
+        spacing_m: float = 4.0,
+        glider_length_m: float = GLIDER_LENGTH_M,
+        fovy_deg: float = 45.0,
+        aspect: float = 16 / 9,
+    ):
         if mode not in self.MODES:
             raise ValueError(f"camera must be one of {self.MODES}, got '{mode}'")
         self.mode = mode
         self.tau_s = tau_s
+        self.spacing_m = float(spacing_m)
+        self.glider_length_m = float(glider_length_m)
+        self.tan_half = float(np.tan(np.radians(fovy_deg) / 2))
+        self.aspect = float(aspect)
         self.camera = mujoco.MjvCamera()
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         self._state: np.ndarray | None = None  # lookat x, y, z, distance, azimuth (unwrapped)
+
+    def fit(self, points: np.ndarray, azimuth_deg: float) -> tuple[np.ndarray, float]:
+        """Lookat [m] and distance [m] that frame ``points`` (m, 3) seen along ``azimuth_deg``.
+
+        The lookat is the middle of the points' extent across and along the view; the distance
+        is the least at which every point, widened by a drawn glider, projects inside the frame
+        shrunk by :attr:`MARGIN` across and :attr:`MARGIN_UP` up and down (where the HUD sits),
+        with the perspective of the camera's elevation. The frame never shows less than one
+        formation spacing about the lookat.
+        """
+        az, el = np.radians(azimuth_deg), np.radians(self.ELEVATION[self.mode])
+        forward = np.array([np.cos(az), np.sin(az), 0.0])
+        right = np.array([np.sin(az), -np.cos(az), 0.0])
+        view = np.array([np.cos(el) * forward[0], np.cos(el) * forward[1], np.sin(el)])
+        up = np.cross(right, view)
+        a, b = points @ right, points @ forward
+        mid = 0.5 * (a.min() + a.max()) * right + 0.5 * (b.min() + b.max()) * forward
+        lookat = np.array([mid[0], mid[1], points[:, 2].mean()])
+        rel = points - lookat
+        # Four points a spacing away about the lookat keep the least frame.
+        s = self.spacing_m
+        ring = np.array([s * right, -s * right, s * forward, -s * forward])
+        rel = np.vstack([rel, ring])
+        kx = self.tan_half * self.aspect / self.MARGIN
+        ky = self.tan_half / self.MARGIN_UP
+        depth = rel @ view
+        pad = self.glider_length_m
+        need_x = (np.abs(rel @ right) + pad) / kx - depth
+        need_y = (np.abs(rel @ up) + pad) / ky - depth
+        return lookat, float(max(need_x.max(), need_y.max(), 2.0 * pad))
 
     def target(self, fs: FrameState) -> np.ndarray:
         """Unsmoothed lookat, distance and azimuth [deg] for this frame."""
         alive = fs.status != AgentStatus.DROPPED
         pts = fs.positions[alive] if np.any(alive) else fs.positions
-        centre = pts.mean(axis=0)
-        spread = float(np.max(np.linalg.norm(pts[:, :2] - centre[:2], axis=1)))
         if fs.v0 is not None:
             heading = float(fs.v0[3])
         else:
             heading = float(np.arctan2(np.sin(fs.headings).mean(), np.cos(fs.headings).mean()))
-        if self.mode == "follow":
-            dist = float(np.clip(1.5 * spread + 3 * GLIDER_LENGTH_M, 6.0, 400.0))
-            return np.array([*centre, dist, np.degrees(heading)])
-        if self.mode == "top":
-            dist = float(np.clip(2.2 * spread + 5 * GLIDER_LENGTH_M, 8.0, 600.0))
-            return np.array([*centre, dist, 90.0])
+        if self.mode in ("follow", "top"):
+            azimuth = float(np.degrees(heading)) if self.mode == "follow" else 90.0
+            lookat, dist = self.fit(pts, azimuth)
+            return np.array([*lookat, dist, azimuth])
         lead = np.where((fs.slots == 1) & alive)[0]
         i = int(lead[0]) if lead.size else int(np.argmax(alive))
         ahead = np.array([np.cos(fs.headings[i]), np.sin(fs.headings[i]), 0.0])
-        look = fs.positions[i] + 1.5 * GLIDER_LENGTH_M * ahead
-        return np.array([*look, 6.0 * GLIDER_LENGTH_M, np.degrees(fs.headings[i])])
+        look = fs.positions[i] + 1.5 * self.glider_length_m * ahead
+        return np.array([*look, 6.0 * self.glider_length_m, np.degrees(fs.headings[i])])
 
     def update(self, fs: FrameState, dt_video: float) -> mujoco.MjvCamera:
         """Move the camera toward this frame's target and return it."""
@@ -383,7 +457,7 @@ class CameraRig:
         c.lookat[:] = self._state[:3]
         c.distance = self._state[3]
         c.azimuth = self._state[4]
-        c.elevation = {"follow": -32.0, "top": -89.5, "chase": -14.0}[self.mode]
+        c.elevation = self.ELEVATION[self.mode]
         return c
 
     @property

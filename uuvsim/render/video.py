@@ -32,8 +32,14 @@ from uuvsim.render.events import EventTracker
 DEFAULT_VIDEO_S = 20.0  # video length when seconds_per_second is not given
 MIN_DISPLAY_SPACING_M = 2.5  # a formation unit is drawn at least this long (see RenderOptions)
 SEABED_BELOW_M = 6.0  # seabed this far below the deepest cruise depth in a placed fleet
-SEABED_HALF_M = 2000.0  # half-size of the placed fleet's seabed [m]
-SAND_TILE_M = 4.0  # sand texture tile [m]
+SEABED_MARGIN_SPACINGS = 40.0  # the placed seabed reaches this many spacings past the track
+SAND_TILE_SPACINGS = 0.5  # sand texture tile, in formation spacings (at least SAND_TILE_M)
+SAND_TILE_M = 4.0
+# Clipping planes and fog, as multiples of the camera's distance from what it looks at.
+ZNEAR_FRACTION = 0.01
+ZFAR_FRACTION = 30.0
+FOG_START_FRACTION = 0.5
+FOG_END_FRACTION = 4.0
 # x264 shares the CPU with Mesa's software rasteriser: "veryfast" encodes at a fraction of the
 # cost of "medium" for a few percent more bytes at the same quality.
 X264_PRESET = "veryfast"
@@ -66,8 +72,9 @@ class RenderOptions:
         Length of the trails in simulated seconds; None keeps the whole run.
     glider_scale : float or None
         Draw the gliders this many times larger than life (about their centres; positions are
-        true). None picks a whole factor from the first frame's camera distance so that a
-        glider spans about 5 % of the frame width; the HUD states it when above 1.
+        true). None picks a round factor from the formation spacing so that a glider is drawn
+        about a quarter of the distance between a leader and its followers (24 at 141 m); the HUD
+        states it when above 1.
     hud : bool
         Composite the counter, time, legend and captions.
     crf : int
@@ -204,19 +211,39 @@ class PlacedFleet:
         Vehicle names (MJCF prefixes).
     seabed_depth : float
         Depth of the seabed [m].
+    area : array_like, shape (2, 2), optional
+        ``[[xmin, ymin], [xmax, ymax]]`` [m] that the fleet covers; the seabed is centred on it.
+        None: a square about the origin.
+    spacing_m : float
+        Typical leader-follower distance as drawn [m]: the seabed reaches
+        :data:`SEABED_MARGIN_SPACINGS` of them past ``area`` (past where the fog is thick for
+        any camera that frames the fleet), and its sand tiles scale with it.
     """
 
-    def __init__(self, names: list[str], seabed_depth: float):
+    def __init__(
+        self,
+        names: list[str],
+        seabed_depth: float,
+        area=None,
+        spacing_m: float = MIN_DISPLAY_SPACING_M,
+    ):
         import mujoco
 
         from uuvsim.plant.mujoco import VehicleSpec, build_fleet_spec
 
         self.names = list(names)
         spec = build_fleet_spec([VehicleSpec(n) for n in names], 0.05, seabed_depth)
+        area = np.zeros((2, 2)) if area is None else np.asarray(area, float)
+        centre = area.mean(axis=0)
+        half = 0.5 * float(np.max(area[1] - area[0])) + SEABED_MARGIN_SPACINGS * spacing_m
+        tile = max(SAND_TILE_M, SAND_TILE_SPACINGS * spacing_m)
         # An infinite plane stretches its texture over the view; a finite seabed with a fine
         # texture repeat shows sand passing under the fleet, the cue for its motion.
-        spec.geom("seabed").size = [SEABED_HALF_M, SEABED_HALF_M, 1.0]
-        spec.material("seabed").texrepeat = [SEABED_HALF_M / SAND_TILE_M] * 2
+        seabed = spec.geom("seabed")
+        seabed.size = [half, half, 1.0]
+        seabed.pos = [centre[0], centre[1], -seabed_depth]
+        spec.material("seabed").texrepeat = [half / tile] * 2
+        self.seabed_half_m = half
         self.model = spec.compile()
         self.data = mujoco.MjData(self.model)
         m = self.model
@@ -248,7 +275,8 @@ class FrameComposer:
     Parameters
     ----------
     model : mujoco.MjModel
-        Fleet model; only its visual settings (offscreen buffer size, fog) are changed.
+        Fleet model; only its visual settings (offscreen buffer size, clipping planes, fog) are
+        changed.
     names : list of str
         Vehicle names (MJCF prefixes).
     options : RenderOptions
@@ -257,39 +285,87 @@ class FrameComposer:
         Shown in the HUD.
     sample_s : float
         Formation sample time [s].
+    spacing_m : float, optional
+        Typical leader-follower distance as drawn [m]; it sets the glider magnification and the
+        least camera distance. None estimates it from the first frame (the median distance of
+        each vehicle to its nearest neighbour).
     """
 
-    def __init__(self, model, names, options: RenderOptions, title: str, sample_s: float):
+    def __init__(
+        self,
+        model,
+        names,
+        options: RenderOptions,
+        title: str,
+        sample_s: float,
+        spacing_m: float | None = None,
+    ):
         select_backend()
         import mujoco
 
-        from uuvsim.render.scene import CameraRig, FleetPainter
+        from uuvsim.render.scene import FleetPainter
 
         self.options = options
         self.sample_s = sample_s
+        self.spacing_m = spacing_m
         vis = model.vis
         vis.global_.offwidth = max(vis.global_.offwidth, options.width)
         vis.global_.offheight = max(vis.global_.offheight, options.height)
         self.model = model
         self.painter = FleetPainter(model, names, title)
-        self.rig = CameraRig(options.camera)
+        self.rig = None  # made with the first frame, once the fleet's scale is known
         self.scene_option = mujoco.MjvOption()
         # The altimeter's ray and the sites would clutter the picture.
         self.scene_option.flags[mujoco.mjtVisFlag.mjVIS_RANGEFINDER] = False
         self._renderer = None
-        self._magnification: float | None = None
+        self._surface_id: int | None = None
 
-    def _ensure_renderer(self, distance: float):
+    def _ensure_rig(self, fs) -> None:
+        from uuvsim.render.scene import GLIDER_LENGTH_M, CameraRig, auto_magnification
+
+        if self.rig is not None:
+            return
+        if self.spacing_m is None:
+            self.spacing_m = nearest_neighbour_spacing(fs.positions)
+        if self.options.glider_scale is not None:
+            mag = float(self.options.glider_scale)
+        else:
+            # Fixed for the whole video: a glider that changed size as the camera zooms would
+            # read as a change of the fleet.
+            mag = auto_magnification(self.spacing_m)
+        self.painter.magnification = mag
+        self.rig = CameraRig(
+            self.options.camera,
+            spacing_m=self.spacing_m,
+            glider_length_m=mag * GLIDER_LENGTH_M,
+            fovy_deg=float(self.model.vis.global_.fovy),
+            aspect=self.options.width / self.options.height,
+        )
+
+    def _set_depth_range(self, distance: float) -> None:
+        """Clipping planes and fog for a camera ``distance`` [m] from what it looks at.
+
+        MuJoCo gives both in units of ``model.stat.extent``: znear and zfar are read with every
+        scene update, the fog when the GL context is made, so the context's copy is set too.
+        The fleet stays clear, what lies a few fleet sizes beyond fades into the water, and the
+        far plane lies past the full fog so that the seabed never visibly ends.
+        """
+        extent = float(self.model.stat.extent)
+        vm = self.model.vis.map
+        vm.znear = ZNEAR_FRACTION * distance / extent
+        vm.zfar = ZFAR_FRACTION * distance / extent
+        vm.fogstart = FOG_START_FRACTION * distance / extent
+        vm.fogend = FOG_END_FRACTION * distance / extent
+        context = getattr(self._renderer, "_mjr_context", None)
+        if context is not None:
+            context.fogStart = FOG_START_FRACTION * distance
+            context.fogEnd = FOG_END_FRACTION * distance
+
+    def _ensure_renderer(self) -> None:
         import mujoco
 
         if self._renderer is not None:
             return
-        # Fog is baked into the GL context when it is made: set it for this camera distance, so
-        # that the fleet is clear and what lies beyond it fades into the water.
-        extent = self.model.stat.extent
-        self.model.vis.map.fogstart = 0.4 * distance / extent
-        self.model.vis.map.fogend = 3.5 * distance / extent
-        self.model.vis.map.zfar = max(self.model.vis.map.zfar, 12.0 * distance / extent)
         h = self.options.height
         fonts = mujoco.mjtFontScale
         scale = (
@@ -314,34 +390,78 @@ class FrameComposer:
         """Render ``data`` with the overlays of ``fs`` (:class:`FrameState`), return RGB."""
         import mujoco
 
-        from uuvsim.render.scene import auto_magnification
-
+        self._ensure_rig(fs)
         cam = self.rig.update(fs, 1.0 / self.options.fps)
-        self._ensure_renderer(self.rig.distance)
-        if self.options.glider_scale is not None:
-            self.painter.magnification = float(self.options.glider_scale)
-        elif self._magnification is None:
-            # Fixed from the first frame: a glider that changed size as the camera zooms would
-            # read as a change of the fleet.
-            aspect = self.options.width / self.options.height
-            self._magnification = auto_magnification(
-                self.rig.distance, float(self.model.vis.global_.fovy), aspect
-            )
-            self.painter.magnification = self._magnification
+        self._set_depth_range(self.rig.distance)
+        self._ensure_renderer()
+        self._set_depth_range(self.rig.distance)  # again: the context now exists
         r = self._renderer
         r.update_scene(data, camera=cam, scene_option=self.scene_option)
         r.scene.flags[mujoco.mjtRndFlag.mjRND_FOG] = True  # the water; off by default
+        self._hide_surface_from_above(r.scene, cam)
         self.painter.decorate(r.scene, fs, self.rig.distance)
         img = r.render().copy()
         if self.options.hud:
             self.painter.hud(img, fs, self.sample_s)
         return img
 
+    def _hide_surface_from_above(self, scene, cam) -> None:
+        """Drop the sea surface from ``scene`` when the camera is above it.
+
+        Seen from below, the translucent surface is the water's ceiling; seen from above (where
+        a camera that frames a fleet at 100 m spacing must be) it would veil the whole picture
+        and wash out the state colours.
+        """
+        import mujoco
+
+        if self._surface_id is None:
+            self._surface_id = mujoco.mj_name2id(
+                self.model, mujoco.mjtObj.mjOBJ_GEOM, "sea_surface"
+            )
+        elevation = np.radians(cam.elevation)
+        if self._surface_id < 0 or cam.lookat[2] - cam.distance * np.sin(elevation) <= 0.0:
+            return
+        for j in range(scene.ngeom):
+            g = scene.geoms[j]
+            if g.objtype == mujoco.mjtObj.mjOBJ_GEOM and g.objid == self._surface_id:
+                g.rgba[3] = 0.0
+
     def close(self) -> None:
         """Free the GL context (explicitly: OSMesa fails if it is left to interpreter exit)."""
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
+
+
+def nearest_neighbour_spacing(positions) -> float:
+    """Median horizontal distance of each vehicle to its nearest neighbour [m]."""
+    p = np.asarray(positions, float)[:, :2]
+    p = p[np.isfinite(p).all(axis=1)]
+    if len(p) < 2:
+        return MIN_DISPLAY_SPACING_M
+    d = np.hypot(*(p[:, None, :] - p[None, :, :]).transpose(2, 0, 1))
+    np.fill_diagonal(d, np.inf)
+    return float(max(np.median(d.min(axis=1)), 1e-3))
+
+
+def formation_spacing(tree, scale_m: float) -> float:
+    """Median distance of a slot from its parent slot, drawn at ``scale_m`` metres per unit.
+
+    Parameters
+    ----------
+    tree : uuvsim.formation.FormationTree
+        The formation (offsets in formation units).
+    scale_m : float
+        Metres drawn per formation unit.
+
+    Returns
+    -------
+    float
+        The spacing [m]; ``scale_m`` if every offset is zero (a one-slot formation).
+    """
+    offsets = [float(np.hypot(*s.offset[:2])) for s in tree.slots.values()]
+    offsets = [d for d in offsets if d > 1e-9]
+    return float(np.median(offsets) * scale_m) if offsets else float(scale_m)
 
 
 def _interp_poses(q: np.ndarray, kf: float) -> np.ndarray:
@@ -407,15 +527,18 @@ def render_result(result, path, options: RenderOptions | None = None, progress=N
         progress(("total", n_frames))
     scale = display_scale(units, options)
     depth = _depth_track(rec, m, options.cruise_depth_m)
-    fleet = PlacedFleet(rec.names, float(np.nanmax(depth)) + SEABED_BELOW_M)
+    spacing = formation_spacing(result.plan.tree, scale)
     q = rec.q[:m].copy()
     q[..., :2] *= scale
+    xy = q[..., :2].reshape(-1, 2)
+    area = np.array([np.nanmin(xy, axis=0), np.nanmax(xy, axis=0)])
+    fleet = PlacedFleet(rec.names, float(np.nanmax(depth)) + SEABED_BELOW_M, area, spacing)
     pitch = _pitch_track(q, depth, units.sample_s)
     w_max = float(getattr(result.plan.mpc, "w_max", np.pi / 3))
     rudder = np.clip(np.nan_to_num(rec.u[:m, :, 2]) / w_max, -1, 1) * MAX_RUDDER
     v0 = _v0_track(result, m, scale, depth)
     title = getattr(result.scenario, "name", "")
-    composer = FrameComposer(fleet.model, rec.names, options, title, units.sample_s)
+    composer = FrameComposer(fleet.model, rec.names, options, title, units.sample_s, spacing)
     tracker = EventTracker(rec.names, result.injector.specs)
     event_video_t: list[float] = []
     writer = VideoWriter(path, options.width, options.height, options.fps, options.crf)
@@ -570,17 +693,29 @@ class LiveRecorder:
         self.seconds_per_second = self.options.seconds_per_second or mission_s / DEFAULT_VIDEO_S
         self.frame_interval_s = self.seconds_per_second / self.options.fps
         self._live = hasattr(plant, "model") and hasattr(plant, "data")
+        tree = getattr(sim, "tree", None) or sim.plan.tree
         if self._live:
             model, self._data = plant.model, plant.data
             self._body_ids = [plant.body_id(i) for i in range(n)]
             self._scale = 1.0
+            spacing = formation_spacing(tree, units.length_m)
         else:
-            self._fleet = PlacedFleet(sim.names, self.options.cruise_depth_m + SEABED_BELOW_M)
+            scale_m = display_scale(units, self.options)
+            self._scale = scale_m / units.length_m
+            spacing = formation_spacing(tree, scale_m)
+            # The seabed under the whole planned path of V0 and where the fleet starts.
+            v0 = sim.plan.virtual_leader
+            pts = [v0.pose(k)[:2] for k in range(sim.scenario.mission.samples)]
+            pts = np.vstack([np.array(pts, float) * scale_m, plant.poses()[:, :2] * self._scale])
+            area = np.array([pts.min(axis=0), pts.max(axis=0)])
+            depth = self.options.cruise_depth_m + SEABED_BELOW_M
+            self._fleet = PlacedFleet(sim.names, depth, area, spacing)
             model, self._data = self._fleet.model, self._fleet.data
             self._body_ids = self._fleet.body_ids
-            self._scale = display_scale(units, self.options) / units.length_m
         title = getattr(sim.scenario, "name", "")
-        self._composer = FrameComposer(model, sim.names, self.options, title, units.sample_s)
+        self._composer = FrameComposer(
+            model, sim.names, self.options, title, units.sample_s, spacing
+        )
         self._tracker = EventTracker(sim.names, sim.injector.specs)
         self._writer = VideoWriter(
             self.path, self.options.width, self.options.height, self.options.fps, self.options.crf
@@ -630,7 +765,8 @@ class LiveRecorder:
             headings = sim.plant.poses()[:, 2]
         else:
             poses = sim.plant.poses() * np.array([self._scale, self._scale, 1.0])
-            z = np.full(n, self.options.cruise_depth_m)
+            depths = getattr(sim.plant, "depths", None)
+            z = depths() if depths is not None else np.full(n, self.options.cruise_depth_m)
             self._fleet.place(poses[:, :2], z, poses[:, 2], np.zeros(n), np.zeros(n))
             positions = self._data.xpos[self._body_ids].copy()
             headings = poses[:, 2]
