@@ -68,3 +68,12 @@ def test_small_sweep_same_metrics_on_both_backends_and_errors_recorded(cases, tm
     assert all(p.exists() for p in written)
     rows = json.loads((tmp_path / "cases.json").read_text())
     assert [r["case"] for r in rows] == [0, 1, 2, 3]
+
+
+def test_random_fault_times_fit_short_runs():
+    spec = parse_fault_spec(SPEC)
+    for samples in (1, 5, 10, 11):
+        faults = generate_faults(spec, NAMES, samples, seed=0)
+        assert all(0 <= f["start"] < samples for f in faults.values())
+    with pytest.raises(UserError, match="start=50:60: expected a range that begins within"):
+        generate_faults(parse_fault_spec("comm=1,start=50:60"), NAMES, 30, seed=0)

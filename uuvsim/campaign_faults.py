@@ -113,8 +113,14 @@ def generate_faults(
             f"--random-faults: {spec.total} faults on distinct vehicles, but the fleet has "
             f"{len(vehicles)}; use distinct=false"
         )
-    lo, hi = spec.start or (10, max(10, samples - 35))
+    first = min(10, samples - 1)  # the default range, for runs shorter than 10 samples too
+    lo, hi = spec.start or (first, max(first, samples - 35))
     hi = min(hi, samples - 1)
+    if lo > hi:
+        raise UserError(
+            f"--random-faults: start={lo}:{spec.start[1]}: expected a range that begins within "
+            f"the run's {samples} samples"
+        )
     rng = np.random.default_rng([seed, 7])  # 7: this module's stream, apart from other seeded draws
     order = rng.permutation(len(vehicles)) if spec.distinct else None
     drawn = []

@@ -193,7 +193,9 @@ class LAN(_Section):
     loss_probability: Number = Field(0.0, ge=0, le=1, description="loss at zero range")
     loss_range_m: Number = Field(3000.0, gt=0, description="range at which loss is certain")
     loss_exponent: Number = Field(2.0, gt=0, description="shape of the loss growth with range")
-    seed_offset: int = Field(1, description="added to the scenario seed for the channel's RNG")
+    seed_offset: int = Field(
+        1, ge=0, description="added to the scenario seed for the channel's RNG"
+    )
 
 
 class Fault(_Section):
@@ -299,7 +301,7 @@ class Scenario(_Section):
 
     name: str
     description: str = ""
-    seed: int = 0
+    seed: int = Field(0, ge=0, description="seeds every random draw of the run")
     mission: Mission
     formation: Formation
     vehicles: list[Vehicle] = Field(min_length=1)

@@ -9,9 +9,12 @@ for the log.
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import logging
+import signal
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -112,6 +115,33 @@ def build_lan(scenario, units: FormationUnits) -> Lan:
     else:
         channel = IdealChannel(c.delay_samples)
     return Lan(n, channel, c.bytes_per_float)
+
+
+class _InterruptFlag:
+    """Ctrl-C ends the run at the end of the current sample, with a valid partial log.
+
+    CasADi polls for pending signals inside its calls and would swallow a KeyboardInterrupt as a
+    failed solve; a handler that only sets a flag lets the sample finish and the run stop cleanly.
+    A second Ctrl-C interrupts at once.
+    """
+
+    def __init__(self):
+        self.requested = False
+        self._previous = None
+        if threading.current_thread() is threading.main_thread():
+            with contextlib.suppress(ValueError):
+                self._previous = signal.signal(signal.SIGINT, self._handle)
+
+    def _handle(self, signum, frame):
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def restore(self) -> None:
+        """Put the previous SIGINT handler back."""
+        if self._previous is not None:
+            signal.signal(signal.SIGINT, self._previous)
+            self._previous = None
 
 
 class Simulation:
@@ -240,6 +270,7 @@ class Simulation:
         n = len(self.names)
         t0 = time.perf_counter()
         interrupted = None
+        stop = _InterruptFlag()
         try:
             for k in range(samples):
                 self.injector.apply(k, self.agents, self.lan, self.plant)
@@ -249,7 +280,9 @@ class Simulation:
                 outputs, readings = [], []
                 for agent in self.agents:
                     agent.receive(self.lan.deliver(k, agent.index))
-                present = [i for i in range(n) if self.agents[i].status != AgentStatus.DROPPED]
+                # everyone is sensed, dropped vehicles too: waiting to be collected, they are
+                # still there to be avoided
+                present = list(range(n))
                 for agent in self.agents:
                     i = agent.index - 1
                     readings.append(self.sensors[i].read(i, q, depths, agent.range_target()))
@@ -291,12 +324,15 @@ class Simulation:
                 self.lan.end_sample(k)
                 if progress is not None:
                     progress(k)
+                if stop.requested:
+                    raise KeyboardInterrupt
         except KeyboardInterrupt:
             interrupted = "interrupted by the user"
         except SimulationError as err:
             interrupted = str(err)
             raise
         finally:
+            stop.restore()
             self._result = RunResult(
                 sc,
                 self.plan,

@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import itertools
 import json
+import logging
 import time
 import traceback
 from collections.abc import Callable, Iterable
@@ -202,6 +203,11 @@ def run_dask(
             "--backend dask needs dask[distributed]: pip install 'uuvsim[dask]'"
         ) from None
     cluster = None
+    # the in-process scheduler logs its life at INFO; keep that for -v (the root logger at INFO)
+    dask_log = logging.getLogger("distributed")
+    dask_level = dask_log.level
+    if not logging.getLogger().isEnabledFor(logging.INFO):
+        dask_log.setLevel(logging.WARNING)
     if scheduler is None:
         cluster = LocalCluster(
             n_workers=workers,
@@ -225,6 +231,7 @@ def run_dask(
         client.close()
         if cluster is not None:
             cluster.close()
+        dask_log.setLevel(dask_level)
     return [rows[c.index] for c in cases]
 
 

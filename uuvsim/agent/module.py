@@ -244,7 +244,7 @@ class Agent:
                 messages.append(EmergeOrder(self.index, k))
         q = self.loc.navigation(k, self.knowledge)
         own = q[self.index - 1]
-        present = [j for j in range(1, self.n + 1) if j != self.index and j not in self.dropped]
+        present = [j for j in range(1, self.n + 1) if j != self.index]
         rel = {j: displacement(q[j - 1], own) for j in present}
         return own, rel, q
 
