@@ -15,13 +15,23 @@ from uuvsim.commands import COMMANDS
 from uuvsim.errors import UserError
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one line (and exit code 2), like all others."""
+
+    def error(self, message):
+        """Print ``message`` as one line and exit with code 2."""
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
     """Build the argument parser with every registered sub-command."""
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="uuvsim", description="Simulate coordinated fleets of underwater gliders."
     )
     parser.add_argument("-v", "--verbose", action="store_true", help="log progress to stderr")
-    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    sub = parser.add_subparsers(
+        dest="command", required=True, metavar="COMMAND", parser_class=_Parser
+    )
     for name, module_name in COMMANDS.items():
         module = importlib.import_module(f"uuvsim.commands.{module_name}")
         p = sub.add_parser(name, help=module.HELP, description=module.HELP)

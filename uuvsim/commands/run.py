@@ -122,5 +122,5 @@ def _summary(metrics: dict, out: Path) -> str:
         f"{mpc['p99_ms']:.2f} ms, {mpc['failures']} failures, {mpc['stability_relaxed']} "
         "samples with (20) relaxed"
     )
-    lines.append(f"  wrote {out}/metrics.json, {out}/trajectory.nc, {out}/trajectories.png")
+    lines.append(f"  wrote {out}/metrics.json, {out}/trajectory.nc and the figures in {out}/")
     return "\n".join(lines)
