@@ -46,4 +46,19 @@ class EscapeManoeuvre:
         target = np.array([self.speed if abs(bearing) < np.pi / 2 else 0.0, 0.0, bearing])
         target = np.clip(target, s.lower, s.upper)
         step = np.clip(target - u_last, -s.max_increment, s.max_increment)
-        return np.clip(u_last + step, s.lower, s.upper), clear
+        u = np.clip(u_last + step, s.lower, s.upper)
+        return self._keep_clear(u, u_last, neighbours, dist), clear
+
+    def _keep_clear(self, u, u_last, neighbours, dist) -> np.ndarray:
+        """Slow down, within the increment bound, until the move keeps (22)'s distance.
+
+        As in FORMCTRL, a neighbour that is already closer may not come closer still.
+        """
+        s = self.settings
+        bound = np.minimum(s.safety_distance, dist * (1.0 - 1e-9))
+        slowest = max(s.v_min, u_last[0] - s.dv_max)
+        for v in np.linspace(u[0], slowest, 9):
+            move = np.array([v, u[1]])
+            if np.all(np.linalg.norm(neighbours - move, axis=1) >= bound):
+                return np.array([v, u[1], u[2]])
+        return np.array([slowest, u[1], u[2]])
