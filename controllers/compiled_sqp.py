@@ -1,4 +1,4 @@
-"""A fast NLP backend: CasADi ``sqpmethod`` + ``qrqp``, compiled to C once and cached on disk.
+"""A fast NLP backend: CasADi ``sqpmethod`` with qpOASES, its functions compiled to C and cached.
 
 The ND-MPC problems are small (p = 5 samples of 3 controls) and solved thousands of times, so the
 cost of a solve is mostly overhead: IPOPT's interior-point machinery and CasADi's virtual machine.
@@ -6,27 +6,34 @@ This backend removes both:
 
 - variables whose bounds coincide (the glider's sway, fixed at 0) are substituted by their value,
   and constraints left depending on parameters only are checked outside the solver;
-- the reduced NLP is solved by an SQP method with the exact Hessian of the Lagrangian (clipped to
-  positive definite where the collision constraints make it indefinite) and the dense active-set
-  QP solver ``qrqp``;
-- the whole solver, together with a check of the KKT conditions of its result, is generated as C
-  code, compiled with the system's C compiler and loaded with :func:`casadi.external`. The shared
-  library is cached under the user's cache directory, keyed by a hash of the generated source, so
-  a scenario compiles once per machine; concurrent processes compile to private names and rename.
+- the reduced NLP is solved by CasADi's SQP method with the exact Hessian of the Lagrangian
+  (eigenvalues clipped to keep it positive definite where the collision constraints make it
+  indefinite) and the active-set QP solver qpOASES, which converges on these problems where
+  CasADi's own ``qrqp`` often does not;
+- the functions the SQP method evaluates (the objective and constraints, their derivatives, the
+  Hessian) and a check of the KKT conditions are generated as C code, compiled with the system's
+  C compiler and loaded with :func:`casadi.external`. The shared library is cached under the
+  user's cache directory, keyed by a hash of the generated source, so a problem compiles once per
+  machine; concurrent processes compile to private names and rename;
+- the caller can pass the multipliers of the previous sample's solution: in closed loop they are
+  close to the new ones, and the SQP method then needs a few iterations instead of about ten.
 
-The generated solver reports no status, so success is decided from its result: the KKT residuals
-(primal feasibility, stationarity, complementarity with the right multiplier signs) must be small.
-A solve that fails this check is re-solved by IPOPT from the same initial guess, and the outcome of
-that solve is what the caller sees.
+Success is decided from the result: the KKT residuals (primal feasibility, stationarity,
+complementarity with the right multiplier signs) must be small. A solve that fails this check is
+re-solved by IPOPT from the same initial guess, and the outcome of that solve is what the caller
+sees.
 """
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import hashlib
 import logging
 import os
 import shutil
 import subprocess
+import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -36,9 +43,9 @@ import numpy as np
 
 log = logging.getLogger(__name__)
 
-#: Bump when the generated solver changes in a way its source hash would not show.
-FORMAT_VERSION = 1
-#: Residuals below which the compiled solver's result is accepted as a local optimum.
+#: Bump when the generated functions change in a way their source hash would not show.
+FORMAT_VERSION = 2
+#: Residuals below which the SQP method's result is accepted as a local optimum.
 ACCEPT_PRIMAL = 1e-7
 ACCEPT_DUAL = 1e-6
 ACCEPT_COMPLEMENTARITY = 1e-6
@@ -63,6 +70,8 @@ class SolveOutcome:
     success: bool
     status: str
     extras: list = field(default_factory=list)  #: the ``extras`` expressions at ``x``
+    lam_x: np.ndarray | None = None  #: multipliers of the bounds (full vector)
+    lam_g: np.ndarray | None = None  #: multipliers of the constraints
 
 
 class CompiledSqp:
@@ -84,8 +93,10 @@ class CompiledSqp:
     rescue_options : dict
         IPOPT options for the rescue solve.
     compile : bool
-        Generate and compile C code (default); otherwise run the SQP method in CasADi's virtual
-        machine, which is slower but needs no compiler.
+        Compile the functions to C (default); otherwise they run in CasADi's virtual machine,
+        which is slower but needs no compiler.
+    sqp_options : dict, optional
+        Options of CasADi's ``sqpmethod`` that replace the defaults chosen here.
     """
 
     def __init__(
@@ -97,14 +108,15 @@ class CompiledSqp:
         lbg,
         ubg,
         extras: list | None = None,
-        max_iter: int = 15,
+        max_iter: int = 50,
         rescue_options: dict | None = None,
         compile: bool = True,
+        sqp_options: dict | None = None,
     ):
         x, p, f = nlp["x"], nlp["p"], nlp["f"]
         g = nlp.get("g", ca.SX(0, 1))
         extras = list(extras or [])
-        self.n = x.numel()
+        self.n, self.ng = x.numel(), g.numel()
         self._lbx, self._ubx = np.asarray(lbx, float), np.asarray(ubx, float)
         self._lbg, self._ubg = np.asarray(lbg, float), np.asarray(ubg, float)
         fixed = self._lbx == self._ubx
@@ -118,32 +130,14 @@ class CompiledSqp:
         f_r = ca.substitute(f, x, x_full)
         g_r = ca.substitute(g, x, x_full)
         depends = np.array([ca.depends_on(g_r[i], xr) for i in range(g_r.numel())], bool)
-        kept = [int(i) for i in np.flatnonzero(depends)]
+        kept = np.flatnonzero(depends)
         dropped = [int(i) for i in np.flatnonzero(~depends)]
-        g_k = g_r[kept]
+        g_k = g_r[[int(i) for i in kept]]
         lbx_r, ubx_r = self._lbx[free], self._ubx[free]
         lbg_r, ubg_r = self._lbg[kept], self._ubg[kept]
-        opts = {
-            "qpsol": "qrqp",
-            "hessian_approximation": "exact",
-            "convexify_strategy": "eigen-clip",
-            "max_iter": max_iter,
-            "tol_pr": 1e-10,
-            "tol_du": 1e-10,
-            "min_step_size": 1e-14,
-            "print_header": False,
-            "print_iteration": False,
-            "print_status": False,
-            "print_time": False,
-            "error_on_fail": False,
-            "qpsol_options": {
-                "print_iter": False,
-                "print_header": False,
-                "error_on_fail": False,
-                "max_iter": 30,
-            },
-        }
-        sqp = ca.nlpsol(f"{name}_sqp", "sqpmethod", {"x": xr, "p": p, "f": f_r, "g": g_k}, opts)
+
+        # The functions the SQP method calls, named so that casadi.external finds them
+        functions = _oracle_functions(name, xr, p, f_r, g_k)
         lam_g, lam_x = ca.SX.sym("lam_g", g_k.numel()), ca.SX.sym("lam_x", xr.numel())
         pr, du, co = _kkt_residuals(f_r, g_k, xr, lam_g, lam_x, lbx_r, ubx_r, lbg_r, ubg_r)
         if dropped:
@@ -152,22 +146,64 @@ class CompiledSqp:
             g_d = g_r[dropped]
             pr = ca.fmax(pr, ca.mmax(ca.fmax(ca.fmax(lo_b - g_d, g_d - hi_b), 0)))
         outputs = [x_full, f_r, pr, du, co] + [ca.substitute(e, x, x_full) for e in extras]
-        check = ca.Function(f"{name}_check", [xr, p, lam_g, lam_x], outputs)
-        X0, P = ca.MX.sym("x0", xr.numel()), ca.MX.sym("p", p.numel())
-        sol = sqp(x0=X0, p=P, lbx=lbx_r, ubx=ubx_r, lbg=lbg_r, ubg=ubg_r)
-        whole = ca.Function(name, [X0, P], check(sol["x"], P, sol["lam_g"], sol["lam_x"]))
-        self._function = _compiled(whole, name) if compile else whole
-        self.compiled = self._function is not whole
-        self._free = free
+        functions.append(ca.Function(f"{name}_check", [xr, p, lam_g, lam_x], outputs))
+        loaded = _compiled(functions, name) if compile else None
+        self.compiled = loaded is not None
+        fn = {F.name(): F for F in functions} if loaded is None else loaded
+        opts = {
+            "qpsol": "qpoases",
+            "hessian_approximation": "exact",
+            "convexify_strategy": "eigen-clip",
+            "max_iter": max_iter,
+            "tol_pr": 1e-8,
+            "tol_du": 1e-7,
+            "min_step_size": 1e-14,
+            "c1": 1e-6,
+            "beta": 0.5,
+            "max_iter_ls": 8,
+            "print_header": False,
+            "print_iteration": False,
+            "print_status": False,
+            "print_time": False,
+            "error_on_fail": False,
+            "qpsol_options": {"printLevel": "none", "error_on_fail": False},
+            **(sqp_options or {}),
+        }
+        if loaded is not None:
+            opts["hess_lag"], opts["jac_fg"] = fn[f"{name}_hess"], fn[f"{name}_jac_fg"]
+            oracle = fn[f"{name}_fg"]
+        else:
+            oracle = {"x": xr, "p": p, "f": f_r, "g": g_k}
+        with _quiet_stdout():  # qpOASES prints its licence banner when a QP memory is created
+            self._sqp = ca.nlpsol(f"{name}_sqp", "sqpmethod", oracle, opts)
+        self._check = fn[f"{name}_check"]
+        self._free, self._kept = free, kept
         # Bound numpy buffers: a call costs microseconds instead of CasADi's argument conversion
-        self._x0 = np.zeros(len(free))
-        self._p = np.zeros(p.numel())
-        self._out = [np.zeros(whole.nnz_out(i)) for i in range(whole.n_out())]
-        self._buffer, self._eval = self._function.buffer()
-        self._buffer.set_arg(0, memoryview(self._x0))
-        self._buffer.set_arg(1, memoryview(self._p))
-        for i, a in enumerate(self._out):
-            self._buffer.set_res(i, memoryview(a))
+        nr, nk = len(free), len(kept)
+        self._in = {
+            "x0": np.zeros(nr),
+            "p": np.zeros(p.numel()),
+            "lbx": lbx_r.copy(),
+            "ubx": ubx_r.copy(),
+            "lbg": lbg_r.copy(),
+            "ubg": ubg_r.copy(),
+            "lam_x0": np.zeros(nr),
+            "lam_g0": np.zeros(nk),
+        }
+        self._res = {name_: np.zeros(self._sqp.nnz_out(name_)) for name_ in self._sqp.name_out()}
+        with _quiet_stdout():  # a buffer has its own memory, and so its own QP solver
+            self._sqp_buffer, self._sqp_eval = self._sqp.buffer()
+        for i, name_ in enumerate(self._sqp.name_in()):
+            self._sqp_buffer.set_arg(i, memoryview(self._in[name_]))
+        for i, name_ in enumerate(self._sqp.name_out()):
+            self._sqp_buffer.set_res(i, memoryview(self._res[name_]))
+        self._check_out = [np.zeros(self._check.nnz_out(i)) for i in range(self._check.n_out())]
+        self._check_buffer, self._check_eval = self._check.buffer()
+        check_args = [self._res["x"], self._in["p"], self._res["lam_g"], self._res["lam_x"]]
+        for i, a in enumerate(check_args):
+            self._check_buffer.set_arg(i, memoryview(a))
+        for i, a in enumerate(self._check_out):
+            self._check_buffer.set_res(i, memoryview(a))
         self._extra_shapes = [e.shape for e in extras]
         self._extras_of = ca.Function(f"{name}_extras", [x, p], extras) if extras else None
         rescue = {
@@ -179,20 +215,35 @@ class CompiledSqp:
         }
         self._rescue = ca.nlpsol(f"{name}_rescue", "ipopt", nlp, rescue)
 
-    def solve(self, x0: np.ndarray, p: np.ndarray) -> SolveOutcome:
-        """Solve from the initial guess ``x0`` (full vector) with parameters ``p``."""
-        self._x0[:] = np.asarray(x0, float)[self._free]
-        self._p[:] = p
-        self._eval()
-        failed = self._buffer.ret() != 0  # the generated solver's error flag
-        x, f, pr, du, co = (self._out[0].copy(), *(float(v[0]) for v in self._out[1:5]))
+    def solve(
+        self,
+        x0: np.ndarray,
+        p: np.ndarray,
+        lam_x0: np.ndarray | None = None,
+        lam_g0: np.ndarray | None = None,
+    ) -> SolveOutcome:
+        """Solve from the initial guess ``x0`` (full vector) with parameters ``p``.
+
+        ``lam_x0`` and ``lam_g0`` (full vectors, as :class:`SolveOutcome` returns them) warm-start
+        the multipliers; default zeros.
+        """
+        self._in["x0"][:] = np.asarray(x0, float)[self._free]
+        self._in["p"][:] = p
+        self._in["lam_x0"][:] = 0.0 if lam_x0 is None else np.asarray(lam_x0)[self._free]
+        self._in["lam_g0"][:] = 0.0 if lam_g0 is None else np.asarray(lam_g0)[self._kept]
+        self._sqp_eval()
+        failed = self._sqp_buffer.ret() != 0
+        self._check_eval()
+        x, f, pr, du, co = (self._check_out[0].copy(), *(float(v[0]) for v in self._check_out[1:5]))
         optimal = pr <= ACCEPT_PRIMAL and du <= ACCEPT_DUAL and co <= ACCEPT_COMPLEMENTARITY
         if optimal and not failed:
             extras = [
                 a.reshape(shape, order="F").copy()
-                for a, shape in zip(self._out[5:], self._extra_shapes, strict=True)
+                for a, shape in zip(self._check_out[5:], self._extra_shapes, strict=True)
             ]
-            return SolveOutcome(x, f, True, "Solve_Succeeded", extras)
+            lam_x, lam_g = np.zeros(self.n), np.zeros(self.ng)
+            lam_x[self._free], lam_g[self._kept] = self._res["lam_x"], self._res["lam_g"]
+            return SolveOutcome(x, f, True, "Solve_Succeeded", extras, lam_x, lam_g)
         out = self._rescue(x0=x0, p=p, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg)
         stats = self._rescue.stats()
         x = np.asarray(out["x"]).ravel()
@@ -206,7 +257,67 @@ class CompiledSqp:
             bool(stats["success"]),
             f"sqp rejected ({reason}); ipopt: {stats['return_status']}",
             extras,
+            np.asarray(out["lam_x"]).ravel(),
+            np.asarray(out["lam_g"]).ravel(),
         )
+
+
+def _oracle_functions(name, x, p, f, g) -> list[ca.Function]:
+    """The objective and constraints, their first derivatives and the Lagrangian's Hessian.
+
+    Signatures as ``sqpmethod`` expects them for its ``hess_lag`` and ``jac_fg`` options; the
+    Jacobian of ``{name}_fg`` is included because the SQP method's set-up builds (but this use
+    never calls) a gradient from its oracle.
+    """
+    fg = ca.Function(f"{name}_fg", [x, p], [f, g], ["x", "p"], ["f", "g"])
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", g.numel())
+    lagrangian = lam_f * f + ca.dot(lam_g, g)
+    hess = ca.hessian(lagrangian, x)[0]
+    jac_fg = ca.Function(
+        f"{name}_jac_fg",
+        [x, p],
+        [f, ca.gradient(f, x), g, ca.jacobian(g, x)],
+        ["x", "p"],
+        ["f", "grad_f_x", "g", "jac_g_x"],
+    )
+    hess_fn = ca.Function(
+        f"{name}_hess",
+        [x, p, lam_f, lam_g],
+        [hess],
+        ["x", "p", "lam_f", "lam_g"],
+        ["hess_gamma_x_x"],
+    )
+    jac = fg.jacobian()
+    jac = ca.Function(
+        f"jac_{name}_fg", jac.sx_in(), jac.call(jac.sx_in()), jac.name_in(), jac.name_out()
+    )
+    return [fg, jac, jac_fg, hess_fn]
+
+
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence what C++ code writes to standard output (file descriptor 1) inside the block."""
+    try:
+        sys.stdout.flush()
+        saved = os.dup(1)
+    except (OSError, ValueError):  # no real descriptor (an embedding host): nothing to silence
+        yield
+        return
+    with open(os.devnull, "w") as devnull:
+        os.dup2(devnull.fileno(), 1)
+        try:
+            yield
+        finally:
+            _flush_c_stdio()  # what C buffered must go to /dev/null, not after the restore
+            os.dup2(saved, 1)
+            os.close(saved)
+
+
+def _flush_c_stdio() -> None:
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError):  # no C library to flush (not a POSIX platform)
+        pass
 
 
 def _finite_bounds(lo, hi):
@@ -236,16 +347,17 @@ def _kkt_residuals(f, g, x, lam_g, lam_x, lbx, ubx, lbg, ubg):
     return pr, du, co
 
 
-def _compiled(function: ca.Function, name: str) -> ca.Function:
-    """``function`` generated as C, compiled and loaded; itself if no compiler is available."""
+def _compiled(functions: list[ca.Function], name: str) -> dict[str, ca.Function] | None:
+    """``functions`` generated as C, compiled and loaded; None if no compiler is available."""
     compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
     if compiler is None:
         log.warning("no C compiler found: %s runs uncompiled", name)
-        return function
+        return None
     with tempfile.TemporaryDirectory() as tmp:
         source = Path(tmp) / f"{name}.c"
         generator = ca.CodeGenerator(f"{name}.c")
-        generator.add(function)
+        for function in functions:
+            generator.add(function)
         generator.generate(f"{tmp}{os.sep}")
         text = source.read_bytes()
         digest = hashlib.sha256(text + f"{FORMAT_VERSION}|{ca.__version__}".encode()).hexdigest()
@@ -260,6 +372,6 @@ def _compiled(function: ca.Function, name: str) -> ca.Function:
             except (OSError, subprocess.CalledProcessError) as err:
                 log.warning("compiling %s failed (%s): it runs uncompiled", name, err)
                 partial.unlink(missing_ok=True)
-                return function
+                return None
             os.replace(partial, library)  # atomic: other processes see all of it or nothing
-    return ca.external(name, str(library))
+    return {F.name(): ca.external(F.name(), str(library)) for F in functions}

@@ -16,7 +16,7 @@ violation, so it holds whenever it can) or off.
 
 The problem is a CasADi ``nlpsol`` with every changing quantity a parameter, so each sample costs
 one call and no rebuild. ``settings.solver`` picks the backend: ``"ipopt"`` (IPOPT, the reference)
-or ``"sqp"`` (an SQP method compiled to C, with an IPOPT rescue; see
+or ``"sqp"`` (an SQP method with qpOASES and compiled functions, with an IPOPT rescue; see
 :mod:`controllers.compiled_sqp`).
 """
 
@@ -62,7 +62,7 @@ class NdmpcSettings:
     stability_penalty: float = 1.0e3
     neighbours: int = 4
     max_iter: int = 100
-    solver: str = "ipopt"  #: "ipopt", or "sqp" (compiled SQP, see controllers/compiled_sqp.py)
+    solver: str = "ipopt"  #: "ipopt", or "sqp" (fast SQP, see controllers/compiled_sqp.py)
 
     @classmethod
     def from_scenario(cls, mpc) -> NdmpcSettings:
@@ -103,6 +103,8 @@ class NdmpcSolution:
     status: str
     stability_violation: float  #: slack of the soft stability constraint (0 when it holds)
     solve_ms: float
+    #: (lam_x, lam_g) at the solution; pass them to the next sample's solve as a warm start
+    multipliers: tuple[np.ndarray, np.ndarray] | None = None
 
 
 def _rot(a):
@@ -189,17 +191,21 @@ class NdmpcProblem:
         # and the same distance is kept softly (an exact L1 penalty), so that the plan steers round
         # a stopped vehicle instead of running into (22) again at every sample.
         safety = s.safety_distance
+        shortfall = []  # per neighbour, the slack its later-step clearances need
         for j in range(m):
             g.append(ca.sumsqr(NB[:2, j] - U[:2, 0]) - NBC[j])
             lbg.append(0.0)
             ubg.append(ca.inf)
             dn = NB[:, j]
+            worst = 0
             for h in range(p - 1):
                 dn = _formation_step(dn, U[:, h], NBU[3 * h : 3 * h + 3, j])
                 nxt = _formation_step(dn, U[:, h + 1], NBU[3 * h + 3 : 3 * h + 6, j])
                 g.append(ca.sumsqr(nxt[:2]) - safety**2 + clear[j])
                 lbg.append(0.0)
                 ubg.append(ca.inf)
+                worst = ca.fmax(worst, safety**2 - ca.sumsqr(nxt[:2]))
+            shortfall.append(worst)
             cost += CLEARANCE_PENALTY * NBW[j] * clear[j]
         x = ca.vertcat(ca.vec(U), clear)
         if s.stability != "off":
@@ -214,6 +220,7 @@ class NdmpcProblem:
                 + s.sigma * ca.sumsqr(U[:, p - 1] - Uprev[:, p - 1])
             )
             if s.stability == "soft":
+                shortfall.append(ca.fmax(0, terminal - r_k))
                 g.append(terminal - r_k - slack)
                 cost += s.stability_penalty * slack
                 x = ca.vertcat(x, slack)
@@ -253,7 +260,9 @@ class NdmpcProblem:
         }
         self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
         lbx = np.concatenate([np.tile(s.lower, p), np.zeros(m)])
-        ubx = np.concatenate([np.tile(s.upper, p), np.full(m, np.inf)])
+        # a clearance slack never needs more than safety²; the bound keeps the SQP steps finite
+        # where a slack costs nothing (a neighbour without a fresh plan)
+        ubx = np.concatenate([np.tile(s.upper, p), np.full(m, safety**2)])
         if self._has_slack:
             lbx, ubx = np.append(lbx, 0.0), np.append(ubx, np.inf)
         self._lbx, self._ubx = lbx, ubx
@@ -280,6 +289,9 @@ class NdmpcProblem:
         else:
             raise ValueError(f"unknown ND-MPC solver {s.solver!r}: expected 'ipopt' or 'sqp'")
         self._predict = ca.Function("predict", [d0, U, UL], [ca.horzcat(*D)])
+        # The smallest slacks that satisfy their constraints at a guess: starting the solver there
+        # saves the SQP method iterations spent recovering from a needlessly infeasible start.
+        self._slacks_at = ca.Function("slacks_at", [U, params], [ca.vertcat(*shortfall)])
         self._disp_cost = ca.Function("disp_cost", [d0, d_ref], [disp_cost(d0)])
 
     def terminal_stage(self, plan, d, d_ref, leader_plan, prev_plan) -> float:
@@ -359,6 +371,7 @@ class NdmpcProblem:
         neighbour_trust: np.ndarray | None = None,
         r_k: float = NO_STABILITY_BOUND,
         warm_start: np.ndarray | None = None,
+        multipliers: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> NdmpcSolution:
         """Solve the problem for the current information.
 
@@ -386,6 +399,9 @@ class NdmpcProblem:
             The stability bound (21); the default switches the constraint off for this sample.
         warm_start : ndarray (p, 3), optional
             Initial guess; default the shifted previous plan.
+        multipliers : (ndarray, ndarray), optional
+            Multipliers to start from, as the previous sample's :class:`NdmpcSolution` holds them;
+            in closed loop they cut the SQP backend's iterations severalfold.
         """
         p, m = self.p, self.m
         u_last = np.zeros(3) if u_last is None else np.asarray(u_last, float)
@@ -423,24 +439,27 @@ class NdmpcProblem:
         if warm_start is None:
             warm_start = np.vstack([prev_plan[1:], prev_plan[-1:]])
         x0 = np.clip(warm_start.ravel(), self._lbx[: 3 * p], self._ubx[: 3 * p])
-        x0 = np.append(x0, np.zeros(m))
-        if self._has_slack:
-            x0 = np.append(x0, 0.0)
+        slacks = np.asarray(self._slacks_at(x0.reshape(p, 3).T, params)).ravel()
+        x0 = np.append(x0, np.clip(slacks, self._lbx[3 * p :], self._ubx[3 * p :]))
         t0 = time.perf_counter()
+        lam_x0, lam_g0 = (None, None) if multipliers is None else multipliers
         if self._fast is not None:
-            outcome = self._fast.solve(x0, params)
+            outcome = self._fast.solve(x0, params, lam_x0, lam_g0)
             solve_ms = 1e3 * (time.perf_counter() - t0)
             xs, cost, success, status = outcome.x, outcome.f, outcome.success, outcome.status
             prediction = outcome.extras[0].T
+            duals = (outcome.lam_x, outcome.lam_g)
         else:
+            warm = {} if multipliers is None else {"lam_x0": lam_x0, "lam_g0": lam_g0}
             out = self._solver(
-                x0=x0, p=params, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg
+                x0=x0, p=params, lbx=self._lbx, ubx=self._ubx, lbg=self._lbg, ubg=self._ubg, **warm
             )
             solve_ms = 1e3 * (time.perf_counter() - t0)
             stats = self._solver.stats()
             xs, cost = np.asarray(out["x"]).ravel(), float(out["f"])
             success, status = bool(stats["success"]), str(stats["return_status"])
             prediction = None
+            duals = (np.asarray(out["lam_x"]).ravel(), np.asarray(out["lam_g"]).ravel())
         plan = xs[: 3 * p].reshape(p, 3)
         slack = float(xs[-1]) if self._has_slack else 0.0
         return NdmpcSolution(
@@ -451,4 +470,5 @@ class NdmpcProblem:
             status=status,
             stability_violation=max(slack, 0.0),
             solve_ms=solve_ms,
+            multipliers=duals if success else None,
         )

@@ -7,7 +7,12 @@ from uuvsim.bench import BenchConfig, format_table, run_bench
 
 def test_bench_json_structure_on_a_tiny_configuration():
     config = BenchConfig(
-        paper_samples=8, mpc_repeats=1, paper_runs=1, scaling_sizes=(2, 3), scaling_samples=4
+        paper_samples=8,
+        mpc_repeats=1,
+        paper_runs=1,
+        scaling_sizes=(2, 3),
+        scaling_samples=4,
+        mujoco_samples=1,
     )
     report = json.loads(json.dumps(run_bench(config)))
     mpc = report["mpc"]
@@ -15,10 +20,10 @@ def test_bench_json_structure_on_a_tiny_configuration():
         assert key in mpc
     assert mpc["problems"] > 0 and mpc["speedup"] > 0
     assert report["paper_kinematic_s"] > 0
-    if report["mujoco"] is None:
-        assert report["mujoco_reason"]
-    else:
-        assert set(report["mujoco"]) >= {"raw_steps_per_s", "full_steps_per_s", "ratio"}
+    mj = report["mujoco"]
+    assert set(mj) >= {"raw_steps_per_s", "full_steps_per_s", "ratio"}
+    assert mj["steps"] == 600  # one 30 s sample at 0.05 s
+    assert abs(mj["ratio"] - mj["full_steps_per_s"] / mj["raw_steps_per_s"]) < 1e-12
     assert [row["n"] for row in report["scaling"]] == [2, 3]
     for row in report["scaling"]:
         assert row["per_agent_ms"] > 0 and row["total_s"] > 0

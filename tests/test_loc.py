@@ -144,7 +144,7 @@ def test_the_log_holds_what_reruns_the_filter_offline(tmp_path):
         ):
             assert name in ds.variables
         sc = result.scenario
-        settings = aekf_settings(sc.localization, sc.sensors, sc.mission.length_unit, True)
+        settings = settings_of(sc, True)
         est0 = result.record.estimate[0]
         again = replay(ds, settings, sc.localization.initial_sigma_m / 100.0, start=est0)
     logged = result.record.estimate[:70]
@@ -166,10 +166,18 @@ def test_aekf_beats_the_fixed_ekf_when_range_noise_is_three_times_what_it_assume
         result = Simulation(sc).run()
         write_outputs(result, tmp_path / str(seed), plot=False)
         with xr.open_dataset(tmp_path / str(seed) / "trajectory.nc") as ds:
-            errs = [
-                rmse_relative(ds, replay(ds, aekf_settings(sc.localization, sc.sensors, 100.0, a)))
-                for a in (True, False)
-            ]
+            errs = [rmse_relative(ds, replay(ds, settings_of(sc, a))) for a in (True, False)]
         assert errs[0] < errs[1], seed
         ratios.append(errs[0] / errs[1])
     assert np.mean(ratios) < 0.95
+
+
+def settings_of(sc, adaptive: bool):
+    """The filter settings a run of ``sc`` used, with adaptation on or off."""
+    return aekf_settings(
+        sc.localization,
+        sc.sensors,
+        sc.mission.length_unit,
+        adaptive,
+        sample_time_s=sc.mission.sample_time,
+    )

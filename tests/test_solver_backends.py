@@ -1,4 +1,4 @@
-"""The compiled SQP backend against IPOPT on recorded ND-MPC problems."""
+"""The fast SQP backend against IPOPT on recorded ND-MPC problems."""
 
 import dataclasses
 
@@ -6,7 +6,13 @@ import numpy as np
 import pytest
 
 from controllers.ndmpc import NdmpcProblem
-from uuvsim.bench import EXACT_BOUNDS, BenchConfig, compare_solvers, record_paper_problems
+from uuvsim.bench import (
+    EXACT_BOUNDS,
+    SAME_MINIMISER,
+    BenchConfig,
+    compare_solvers,
+    record_paper_problems,
+)
 
 
 @pytest.fixture(scope="module")
@@ -18,7 +24,7 @@ def problems():
 def test_sqp_agrees_with_ipopt_on_recorded_problems(problems):
     assert len(problems) > 50
     built = {}
-    worst = 0.0
+    worst, different, rescued = 0.0, 0, 0
     for rec in problems:
         for solver in ("sqp", "ipopt"):
             key = (rec.settings, solver)
@@ -27,11 +33,31 @@ def test_sqp_agrees_with_ipopt_on_recorded_problems(problems):
                 built[key] = NdmpcProblem(settings, ipopt_options=EXACT_BOUNDS)
         fast = built[(rec.settings, "sqp")].solve(**rec.arguments)
         base = built[(rec.settings, "ipopt")].solve(**rec.arguments)
+        rescued += "rejected" in fast.status
         if fast.success and base.success:
-            worst = max(worst, abs(fast.cost - base.cost) / max(abs(base.cost), 1e-12))
             assert fast.plan.shape == base.plan.shape
             assert np.all(np.isfinite(fast.prediction))
+            rel = abs(fast.cost - base.cost) / max(abs(base.cost), 1e-12)
+            if np.max(np.abs(fast.plan - base.plan)) <= SAME_MINIMISER:
+                worst = max(worst, rel)
+            else:  # another local minimum of the non-convex problem: never a worse one here
+                different += 1
+                assert fast.cost < base.cost * (1 + 1e-4)
     assert worst <= 1e-4
+    assert different <= 0.05 * len(problems)
+    # the SQP method itself solves nearly all of them (CasADi's qrqp left 60 % to the rescue)
+    assert rescued <= 0.05 * len(problems)
+
+
+def test_multipliers_warm_start_returns_the_same_optimum(problems):
+    rec = next(r for r in problems if r.arguments.get("r_k") is not None)
+    mpc = NdmpcProblem(dataclasses.replace(rec.settings, solver="sqp"))
+    args = {k: v for k, v in rec.arguments.items() if k != "multipliers"}
+    cold = mpc.solve(**args)
+    warm = mpc.solve(**args, multipliers=cold.multipliers)
+    assert cold.success and warm.success
+    assert np.allclose(warm.plan, cold.plan, atol=1e-6)
+    assert abs(warm.cost - cold.cost) <= 1e-6 * max(1.0, abs(cold.cost))
 
 
 def test_sqp_reports_a_failure_honestly():

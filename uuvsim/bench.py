@@ -26,6 +26,8 @@ from controllers.ndmpc import NdmpcProblem, NdmpcSettings
 #: into a cost 4e-5 below the true optimum, a relative error above 1e-4 on the small costs of a
 #: settled formation. The baseline honours the bounds exactly, as the SQP backend does.
 EXACT_BOUNDS = {"ipopt.bound_relax_factor": 0.0}
+#: Largest difference of two plans' controls (normalised units) still taken as one minimiser.
+SAME_MINIMISER = 1e-3
 
 
 @dataclass
@@ -49,7 +51,8 @@ class BenchConfig:
     scaling_sizes: tuple[int, ...] = (5, 10, 20, 50)
     scaling_samples: int = 40
     scaling_pattern: str = "wedge"
-    mujoco_steps: int = 2000
+    mujoco_scenario: str = "paper_sect5_mujoco"
+    mujoco_samples: int = 6
     overrides: list[str] = field(default_factory=list)
 
 
@@ -65,7 +68,7 @@ def recording_problems():
 
     def solve(self, d, d_ref, leader_plan, **kwargs):
         args = {"d": d, "d_ref": d_ref, "leader_plan": leader_plan, **kwargs}
-        copied = {k: None if v is None else np.array(v, copy=True) for k, v in args.items()}
+        copied = {k: _copied(v) for k, v in args.items()}
         for key in ("r_k",):
             if key in copied and copied[key] is not None:
                 copied[key] = float(copied[key])
@@ -77,6 +80,15 @@ def recording_problems():
         yield problems
     finally:
         NdmpcProblem.solve = original
+
+
+def _copied(value):
+    """A deep copy of an argument of ``solve``: None, an array, or a tuple of arrays."""
+    if value is None:
+        return None
+    if isinstance(value, tuple):
+        return tuple(np.array(v, copy=True) for v in value)
+    return np.array(value, copy=True)
 
 
 def _scenario(config: BenchConfig, extra: list[str] = ()):
@@ -107,7 +119,10 @@ def compare_solvers(
     -------
     dict
         ``median_ms``, ``p99_ms`` (fast), ``baseline_median_ms``, ``baseline_p99_ms``,
-        ``speedup`` (ratio of medians), ``max_cost_rel_diff`` (over problems both solved),
+        ``speedup`` (ratio of medians), ``max_cost_rel_diff`` (over problems both solved to the
+        same minimiser: plans within ``SAME_MINIMISER``), ``max_cost_rel_diff_all`` (over all
+        problems both solved), ``different_minima`` (both solved, different minimisers) and
+        ``different_minima_fast_lower`` (of those, where the fast solver's cost is lower),
         ``problems``, ``fast_failures``, ``baseline_failures``, ``fast_rescued`` (solved by the
         fast backend's IPOPT rescue).
     """
@@ -135,11 +150,19 @@ def compare_solvers(
             times[solver].append(1e3 * best)
             results[solver].append(sol)
     fast_ms, base_ms = np.array(times[fast]), np.array(times[baseline])
-    rel = [
-        abs(a.cost - b.cost) / max(abs(b.cost), 1e-12)
-        for a, b in zip(results[fast], results[baseline], strict=True)
-        if a.success and b.success
-    ]
+    same, other = [], []  # relative cost differences at the same minimiser and at different ones
+    fast_lower = 0
+    for a, b in zip(results[fast], results[baseline], strict=True):
+        if not (a.success and b.success):
+            continue
+        rel = abs(a.cost - b.cost) / max(abs(b.cost), 1e-12)
+        # the problems are not convex: two solvers may stop at different local minima, which
+        # says nothing about their accuracy; those are counted apart
+        if np.max(np.abs(a.plan - b.plan)) <= SAME_MINIMISER:
+            same.append(rel)
+        else:
+            other.append(rel)
+            fast_lower += a.cost < b.cost
     median, base_median = _median(fast_ms), _median(base_ms)
     return {
         "median_ms": median,
@@ -147,7 +170,10 @@ def compare_solvers(
         "baseline_median_ms": base_median,
         "baseline_p99_ms": _percentile(base_ms, 99),
         "speedup": base_median / median if median else None,
-        "max_cost_rel_diff": float(max(rel)) if rel else None,
+        "max_cost_rel_diff": float(max(same)) if same else None,
+        "max_cost_rel_diff_all": float(max(same + other)) if same or other else None,
+        "different_minima": len(other),
+        "different_minima_fast_lower": int(fast_lower),
         "problems": len(problems),
         "fast_failures": sum(not s.success for s in results[fast]),
         "baseline_failures": sum(not s.success for s in results[baseline]),
@@ -185,20 +211,51 @@ def bench_paper(config: BenchConfig) -> dict:
 def bench_mujoco(config: BenchConfig) -> tuple[dict | None, str]:
     """(c): raw ``mj_step`` rate of the fleet model against the full stack.
 
-    Returns ``(None, reason)`` while the MuJoCo plant or its full stack is not available.
+    The full stack is a run of the MuJoCo scenario (hydrodynamics, LOWCTRL, sensors, LOC, the
+    ND-MPC, the LAN) for ``mujoco_samples`` samples; its rate is physics steps per wall second,
+    set-up excluded. The raw rate is ``mj_step`` alone on a copy of the same compiled model, from
+    the same initial state, for as many steps. Returns ``(None, reason)`` if MuJoCo cannot run.
     """
     try:
-        import uuvsim.plant.mujoco as plant  # noqa: F401
-    except Exception as err:  # the plant is being written: any import failure means "not yet"
-        return None, f"uuvsim.plant.mujoco does not import: {type(err).__name__}: {err}"
-    return None, (
-        "the MuJoCo full stack (a scenario with plant.kind = 'mujoco' run end to end) is not "
-        "benchmarked yet: the plant's interface is still changing"
+        import mujoco
+
+        from uuvsim.simulation import Simulation
+    except ImportError as err:
+        return None, f"MuJoCo is not available: {err}"
+    scenario = _scenario(
+        dataclasses.replace(config, scenario=config.mujoco_scenario, paper_samples=None),
+        [f"mission.samples={config.mujoco_samples}"],
     )
+    sim = Simulation(scenario)
+    plant = sim.plant
+    data = mujoco.MjData(plant.model)
+    data.qpos[:], data.qvel[:] = plant.data.qpos, plant.data.qvel
+    t0 = time.perf_counter()
+    sim.run()
+    full_wall = time.perf_counter() - t0
+    steps = int(round(plant.data.time / plant.model.opt.timestep))
+    mujoco.mj_forward(plant.model, data)
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        mujoco.mj_step(plant.model, data)
+    raw_wall = time.perf_counter() - t0
+    raw, full = steps / raw_wall, steps / full_wall
+    return {
+        "raw_steps_per_s": raw,
+        "full_steps_per_s": full,
+        "ratio": full / raw,
+        "steps": steps,
+        "vehicles": len(plant.names),
+        "scenario": config.mujoco_scenario,
+    }, ""
 
 
 def bench_scaling(config: BenchConfig) -> list[dict]:
-    """(d): fleets from a pattern, the fast solver; cost per agent-sample and total wall time."""
+    """(d): fleets from a pattern, the fast solver; cost per agent-sample and total wall time.
+
+    Both are of the run, set-up (building the agents and their solvers) excluded; ``setup_s``
+    gives it.
+    """
     from uuvsim.patterns import pattern_scenario_data
     from uuvsim.scenario import scenario_from_dict
     from uuvsim.simulation import Simulation
@@ -210,7 +267,10 @@ def bench_scaling(config: BenchConfig) -> list[dict]:
         )
         scenario = scenario_from_dict(data, f"<bench scaling n={n}>")
         t0 = time.perf_counter()
-        result = Simulation(scenario).run()
+        sim = Simulation(scenario)  # builds (and on a new machine compiles) the solvers
+        setup = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        result = sim.run()
         total = time.perf_counter() - t0
         samples = result.record.samples
         rows.append(
@@ -218,6 +278,7 @@ def bench_scaling(config: BenchConfig) -> list[dict]:
                 "n": n,
                 "per_agent_ms": 1e3 * total / (n * samples),
                 "total_s": total,
+                "setup_s": setup,
                 "samples": samples,
             }
         )
@@ -254,7 +315,10 @@ def format_table(report: dict) -> str:
         f"  median      {f(m['median_ms'])} ms   vs {f(m['baseline_median_ms'])} ms",
         f"  p99         {f(m['p99_ms'])} ms   vs {f(m['baseline_p99_ms'])} ms",
         f"  speedup     {f(m['speedup'], '.1f')}x (medians)",
-        f"  cost diff   {f(m['max_cost_rel_diff'], '.1e')} (largest relative, both solved)",
+        f"  cost diff   {f(m['max_cost_rel_diff'], '.1e')} (largest relative, same minimiser)",
+        f"  minima      {m['different_minima']} problems solved to different local minima "
+        f"(fast lower in {m['different_minima_fast_lower']}; largest cost difference "
+        f"{f(m['max_cost_rel_diff_all'], '.2f')})",
         f"  failures    {m['fast_failures']} vs {m['baseline_failures']}; "
         f"{m['fast_rescued']} solved by the IPOPT rescue",
         f"Kinematic paper scenario: {f(report['paper_kinematic_s'])} s (median wall)",

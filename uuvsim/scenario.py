@@ -157,7 +157,7 @@ class MPC(_Section):
     stability: Literal["soft", "hard", "off"] = "soft"
     stability_penalty: Number = Field(1e3, gt=0)
     neighbours: int = Field(4, ge=0, description="nearest vehicles in the collision constraint")
-    solver: Literal["ipopt", "sqp"] = "ipopt"
+    solver: Literal["ipopt", "sqp"] = "sqp"
     max_iter: int = Field(100, gt=0)
 
     @model_validator(mode="after")
@@ -267,6 +267,9 @@ class Localization(_Section):
     l_v: int = Field(10, ge=0, description="samples smoothing each measurement variance (17)")
     process_sigma: Number = Field(
         0.02, gt=0, description="assumed movement noise per sample, formation units"
+    )
+    current_sigma_m_s: Number = Field(
+        0.0, ge=0, description="unknown current the filter allows for, as a common drift"
     )
     assumed_range_sigma_m: Number | None = Field(None, gt=0, description="default: the sensor's")
     assumed_heading_sigma_deg: Number | None = Field(None, gt=0)

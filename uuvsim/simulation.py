@@ -223,7 +223,11 @@ class Simulation:
         if mode == "truth":
             return None
         settings = aekf_settings(
-            sc.localization, sc.sensors, self.units.length_m, adaptive=mode == "aekf"
+            sc.localization,
+            sc.sensors,
+            self.units.length_m,
+            adaptive=mode == "aekf",
+            sample_time_s=sc.mission.sample_time,
         )
         return Localization(
             index,

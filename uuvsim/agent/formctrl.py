@@ -73,6 +73,7 @@ class FormationController:
         self._stable_ok = False
         self.u_last = np.zeros(3)
         self.u_before_last = np.zeros(3)
+        self._duals: dict[int, tuple] = {}  # last multipliers of each problem, a warm start
 
     def note_applied(self, u: np.ndarray) -> None:
         """Record the control actually applied this sample (it may differ when LOWCTRL failed)."""
@@ -81,6 +82,7 @@ class FormationController:
     def forget_plan(self) -> None:
         """Drop the plan (after a fault stopped the vehicle the plan no longer describes it)."""
         self.plan, self._prediction, self._stable_ok = None, None, False
+        self._duals.clear()
 
     def step(
         self,
@@ -139,13 +141,13 @@ class FormationController:
             neighbour_trust=neighbour_trust,
         )
         if self.mode == "soft" and r_k != NO_STABILITY_BOUND:
-            sol = self.constrained.solve(d, d_ref, leader_plan, r_k=r_k, **kwargs)
+            sol = self._warm_solve(self.constrained, d, d_ref, leader_plan, r_k=r_k, **kwargs)
             if sol.stability_violation > STABILITY_SLACK_TOL:
                 self.stats.stability_relaxed += 1
             self.stats.solve_ms.append(sol.solve_ms)
             return sol
         # The relaxed optimum first: if it already meets (20) it is the constrained optimum too.
-        sol = self.relaxed.solve(d, d_ref, leader_plan, **kwargs)
+        sol = self._warm_solve(self.relaxed, d, d_ref, leader_plan, **kwargs)
         elapsed = sol.solve_ms
         if self._stuck(d, d_ref):
             sol, extra = self._multistart(sol, d, d_ref, leader_plan, kwargs)
@@ -167,6 +169,12 @@ class FormationController:
                 else:
                     self.stats.stability_relaxed += 1
         self.stats.solve_ms.append(elapsed)
+        return sol
+
+    def _warm_solve(self, problem: NdmpcProblem, *args, **kwargs) -> NdmpcSolution:
+        """Solve from the shifted plan and this problem's multipliers of the last sample."""
+        sol = problem.solve(*args, multipliers=self._duals.get(id(problem)), **kwargs)
+        self._duals[id(problem)] = sol.multipliers
         return sol
 
     def _stuck(self, d, d_ref) -> bool:

@@ -218,8 +218,14 @@ class Localization:
         return False
 
 
-def aekf_settings(localization, sensors, length_m: float, adaptive: bool) -> AekfSettings:
-    """The filter's settings from the scenario's ``[localization]`` and ``[sensors]``."""
+def aekf_settings(
+    localization, sensors, length_m: float, adaptive: bool, *, sample_time_s: float
+) -> AekfSettings:
+    """The filter's settings from the scenario's ``[localization]`` and ``[sensors]``.
+
+    ``length_m`` and ``sample_time_s`` are the formation unit and Ts, which turn the scenario's
+    metres and metres per second into the filter's formation units per sample.
+    """
     rng_sigma = localization.assumed_range_sigma_m or sensors.range_sigma_m
     head_sigma = localization.assumed_heading_sigma_deg or sensors.heading_sigma_deg
     gps_sigma = localization.assumed_gps_sigma_m or sensors.gps_sigma_m
@@ -237,4 +243,5 @@ def aekf_settings(localization, sensors, length_m: float, adaptive: bool) -> Aek
         eta_floor=localization.variance_floor,
         v_floor=localization.variance_floor,
         adaptive=adaptive,
+        common_drift=(localization.current_sigma_m_s * sample_time_s / length_m) ** 2,
     )

@@ -97,6 +97,11 @@ class AekfSettings:
         Lower bound of each sigma_v,i^2 as a fraction of its nominal variance.
     adaptive : bool
         True for the A-EKF; False for the plain EKF with fixed Q and R.
+    common_drift : float
+        Variance per sample of a drift shared by the whole fleet, in world x and in world y
+        (formation units squared): what an ocean current the movements do not include does to
+        every vehicle alike. It correlates the vehicles' positions, so a GPS fix of one vehicle
+        moves the others' estimates too. Part of the nominal Q_k, so the gain adapts it. 0: off.
     adaptation_gate : float or None
         Innovations whose square exceeds this many predicted innovation variances are left out
         of the adaptation (not of the update): such an innovation says the state is off (a
@@ -113,6 +118,7 @@ class AekfSettings:
     v_floor: float = 0.1
     adaptive: bool = True
     adaptation_gate: float | None = 16.0
+    common_drift: float = 0.0
 
     def __post_init__(self):
         q = np.asarray(self.q_nominal, dtype=float)
@@ -121,6 +127,8 @@ class AekfSettings:
         for name in ("l_eta", "l_v"):
             if getattr(self, name) < 0:
                 raise UserError(f"AekfSettings.{name}: expected an integer >= 0")
+        if not self.common_drift >= 0.0:
+            raise UserError("AekfSettings.common_drift: expected a number >= 0")
         for name in ("sigma_eta0", "eta_floor", "v_floor"):
             if not getattr(self, name) > 0.0:
                 raise UserError(f"AekfSettings.{name}: expected a positive number")
@@ -218,6 +226,9 @@ class AdaptiveEkf:
         self.n_vehicles = self._x.size // 3
         self._P = self._initial_cov(P0)
         self._movement_cov = np.kron(np.eye(self.n_vehicles), self.settings.movement_cov())
+        # the same (x, y) displacement for every vehicle: ones in every vehicle pair's xy block
+        common = np.kron(np.ones((self.n_vehicles, self.n_vehicles)), np.diag([1.0, 1.0, 0.0]))
+        self._drift_cov = self.settings.common_drift * common
         # Prior pieces kept from predict() so update() can rebuild P_{k+1|k} with the gain
         # adapted from this sample's innovations: A P A^T and the nominal Q_k.
         self._propagated_cov = self._P.copy()
@@ -293,7 +304,7 @@ class AdaptiveEkf:
         state_jac, control_jac = motion_jacobians(self._x, u)
         self._x = predict_poses(self._x, u)
         self._propagated_cov = state_jac @ self._P @ state_jac.T
-        self._q_nominal = control_jac @ self._movement_cov @ control_jac.T
+        self._q_nominal = control_jac @ self._movement_cov @ control_jac.T + self._drift_cov
         self._P = self._prior_cov()
         return self.x, self.P
 
