@@ -26,7 +26,6 @@ sees.
 
 from __future__ import annotations
 
-import contextlib
 import ctypes
 import hashlib
 import logging
@@ -174,7 +173,7 @@ class CompiledSqp:
             oracle = fn[f"{name}_fg"]
         else:
             oracle = {"x": xr, "p": p, "f": f_r, "g": g_k}
-        with _quiet_stdout():  # qpOASES prints its licence banner when a QP memory is created
+        with _quiet_stdout:  # qpOASES prints its licence banner when a QP memory is created
             self._sqp = ca.nlpsol(f"{name}_sqp", "sqpmethod", oracle, opts)
         self._check = fn[f"{name}_check"]
         self._free, self._kept = free, kept
@@ -191,7 +190,7 @@ class CompiledSqp:
             "lam_g0": np.zeros(nk),
         }
         self._res = {name_: np.zeros(self._sqp.nnz_out(name_)) for name_ in self._sqp.name_out()}
-        with _quiet_stdout():  # a buffer has its own memory, and so its own QP solver
+        with _quiet_stdout:  # a buffer has its own memory, and so its own QP solver
             self._sqp_buffer, self._sqp_eval = self._sqp.buffer()
         for i, name_ in enumerate(self._sqp.name_in()):
             self._sqp_buffer.set_arg(i, memoryview(self._in[name_]))
@@ -231,7 +230,8 @@ class CompiledSqp:
         self._in["p"][:] = p
         self._in["lam_x0"][:] = 0.0 if lam_x0 is None else np.asarray(lam_x0)[self._free]
         self._in["lam_g0"][:] = 0.0 if lam_g0 is None else np.asarray(lam_g0)[self._kept]
-        self._sqp_eval()
+        with _quiet_stdout:
+            self._sqp_eval()
         failed = self._sqp_buffer.ret() != 0
         self._check_eval()
         x, f, pr, du, co = (self._check_out[0].copy(), *(float(v[0]) for v in self._check_out[1:5]))
@@ -294,30 +294,49 @@ def _oracle_functions(name, x, p, f, g) -> list[ca.Function]:
     return [fg, jac, jac_fg, hess_fn]
 
 
-@contextlib.contextmanager
-def _quiet_stdout():
-    """Silence what C++ code writes to standard output (file descriptor 1) inside the block."""
-    try:
-        sys.stdout.flush()
-        saved = os.dup(1)
-    except (OSError, ValueError):  # no real descriptor (an embedding host): nothing to silence
-        yield
-        return
-    with open(os.devnull, "w") as devnull:
-        os.dup2(devnull.fileno(), 1)
+class _QuietStdout:
+    """Silence what C and C++ code writes to standard output (descriptor 1) inside the block.
+
+    qpOASES prints its licence banner when a QP memory is created and, whatever its print
+    level, some error messages when a QP is infeasible (its global message handler is shared by
+    every QP in the process); the SQP method handles those cases, so the text is noise. Cheap
+    enough (about a microsecond) to wrap every solve.
+    """
+
+    def __init__(self):
+        self._null = None
+        self._saved = None
         try:
-            yield
-        finally:
-            _flush_c_stdio()  # what C buffered must go to /dev/null, not after the restore
-            os.dup2(saved, 1)
-            os.close(saved)
+            fflush = ctypes.CDLL(None).fflush
+            fflush.argtypes = [ctypes.c_void_p]
+            self._fflush = fflush
+        except (OSError, AttributeError):  # no C library to flush (not a POSIX platform)
+            self._fflush = None
+
+    def __enter__(self):
+        try:
+            sys.stdout.flush()
+            if self._null is None:
+                self._null = os.open(os.devnull, os.O_WRONLY)
+            if self._fflush is not None:
+                self._fflush(None)
+            self._saved = os.dup(1)
+            os.dup2(self._null, 1)
+        except (OSError, ValueError, AttributeError):  # no real descriptor 1: nothing to silence
+            self._saved = None
+        return self
+
+    def __exit__(self, *exc):
+        if self._saved is not None:
+            if self._fflush is not None:
+                self._fflush(None)  # what C buffered goes to /dev/null, not after the restore
+            os.dup2(self._saved, 1)
+            os.close(self._saved)
+            self._saved = None
+        return False
 
 
-def _flush_c_stdio() -> None:
-    try:
-        ctypes.CDLL(None).fflush(None)
-    except (OSError, AttributeError):  # no C library to flush (not a POSIX platform)
-        pass
+_quiet_stdout = _QuietStdout()
 
 
 def _finite_bounds(lo, hi):

@@ -265,7 +265,8 @@ class GliderLowLevelController:
         ndarray, shape (3,)
             The normalised control the formation layer should take as applied: the setpoint
             within what the glider can fly (v inside the speed envelope, s = 0, w within the
-            turn-rate limit), or zeros while LOWCTRL is failed.
+            turn-rate limit), or zeros while LOWCTRL is failed or the glider floats at the
+            surface.
         """
         sp = np.asarray(setpoint, float)
         ts = self.units.sample_s
@@ -274,6 +275,10 @@ class GliderLowLevelController:
         if self.fault is not None:
             if emergency:
                 self.plant.drop_weight(self.index)
+            return np.zeros(3)
+        if self._band[1] <= 0 and self.mode == "surfaced":
+            # Floating for SURFACE: no glide and no flow over the rudder, so the glider does not
+            # move through the water whatever FORMCTRL asked; it only drifts with the current.
             return np.zeros(3)
         v_lo, v_hi = self._speed_limits()
         v = float(np.clip(sp[0] * self.units.length_m / ts, v_lo, v_hi))

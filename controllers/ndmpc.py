@@ -112,6 +112,15 @@ def _rot(a):
     return c, s
 
 
+def _formation_step_np(d, u, ul):
+    """Eq. (3)-(4) in NumPy, as :func:`_formation_step` (cheaper than a CasADi call)."""
+    ct, st = np.cos(d[2]), np.sin(d[2])
+    ex = d[0] - u[0] + ct * ul[0] - st * ul[1]
+    ey = d[1] - u[1] + st * ul[0] + ct * ul[1]
+    cw, sw = np.cos(u[2]), np.sin(u[2])
+    return np.array([cw * ex + sw * ey, -sw * ex + cw * ey, d[2] - u[2] + ul[2]])
+
+
 def _formation_step(d, u, ul):
     """Eq. (3)-(4) in CasADi: d+ = T(w)(d - u + T^{-1}(theta^{ji}) ul)."""
     ct, st = _rot(d[2])
@@ -314,11 +323,17 @@ class NdmpcProblem:
 
     def predict(self, d: np.ndarray, plan: np.ndarray, leader_plan: np.ndarray) -> np.ndarray:
         """Displacements d_k ... d_{k+p} under ``plan`` and ``leader_plan``, shape (p+1, 3)."""
-        return np.asarray(self._predict(d, plan.T, leader_plan.T)).T
+        out = [np.asarray(d, float)]
+        for h in range(self.p):
+            out.append(_formation_step_np(out[-1], plan[h], leader_plan[h]))
+        return np.array(out)
 
     def displacement_cost(self, d: np.ndarray, d_ref: np.ndarray) -> float:
         """<d - d̄>² of eq. (18)."""
-        return float(self._disp_cost(d, d_ref))
+        s = self.settings
+        e = np.asarray(d, float) - d_ref
+        heading = s.rho_theta * np.sin(e[2] / 2) ** 2
+        return float(s.rho_x * e[0] ** 2 + s.rho_y * e[1] ** 2 + heading)
 
     def stability_bound(
         self,
@@ -414,7 +429,7 @@ class NdmpcProblem:
         if neighbours is not None and len(neighbours) and m:
             neighbours = np.asarray(neighbours, float)
             xy = neighbours[:, :2]
-            order = np.argsort(np.einsum("ij,ij->i", xy, xy))[:m]
+            order = np.argsort(np.einsum("ij,ij->i", xy, xy), kind="stable")[:m]
             nb[: len(order)] = neighbours[order]
             if neighbour_plans is not None:
                 nbu[: len(order)] = np.asarray(neighbour_plans, float)[order]

@@ -380,3 +380,23 @@ def test_same_seed_same_result():
         np.testing.assert_array_equal(a.P, b.P)
         assert a.sigma_eta2 == b.sigma_eta2
     assert not np.array_equal(first[1][-1].x, other[1][-1].x)
+
+
+def test_common_drift_lets_one_gps_fix_move_the_whole_fleet():
+    moved = []
+    for drift in (0.0, 0.01):
+        settings = AekfSettings(q_nominal=(1e-4, 1e-4, 1e-4), adaptive=False, common_drift=drift)
+        ekf = AdaptiveEkf(np.zeros(6), np.full(6, 1e-4), settings)
+        ekf.predict(np.zeros(6))
+        ekf.update(Measurements(gps_ids=[0], gps=np.array([[0.5, 0.0]])))
+        moved.append(ekf.x[3])  # the other vehicle's x, which no measurement saw
+    assert abs(moved[0]) < 1e-9  # independent movement noise: the fix moves its own vehicle only
+    assert moved[1] > 0.2  # a drift common to both: the fix moves both
+
+
+def test_translate_moves_positions_and_keeps_the_covariance():
+    ekf = AdaptiveEkf(np.arange(6.0), np.full(6, 1e-2))
+    P = ekf.P
+    ekf.translate([0.5, -0.25])
+    np.testing.assert_allclose(ekf.x, [0.5, 0.75, 2.0, 3.5, 3.75, 5.0])
+    np.testing.assert_array_equal(ekf.P, P)

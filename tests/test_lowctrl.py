@@ -79,6 +79,13 @@ def test_surfacing_on_depth_target_zero():
     _fly(plant, ctrl, 240.0)
     assert ctrl.mode == "surfaced"
     assert plant.depths()[0] < 0.5
+    # floating, it cannot fly what FORMCTRL asks: the applied movement says so
+    assert np.all(ctrl.set_setpoint([0.3, 0.0, 0.5], depth_target_m=0.0) == 0)
+    plant.reset_water_track()
+    _fly(plant, ctrl, 30.0)
+    assert np.all(np.abs(plant.water_track()[0, :2]) < 0.3)  # metres through the water
+    # told to dive again, it flies the setpoint
+    assert ctrl.set_setpoint([0.3, 0.0, 0.5], depth_target_m=20.0)[0] > 0
 
 
 def test_escape_surfaces_a_frozen_glider_with_the_drop_weight():

@@ -63,7 +63,10 @@ class Lan:
         self.channel = channel or IdealChannel(1)
         self.bytes_per_float = bytes_per_float
         self.stats = LanStats()
-        self._in_flight: dict[int, list[tuple[int, Message]]] = defaultdict(list)
+        # arrival sample -> receiver -> messages, in the order they were sent
+        self._in_flight: dict[int, dict[int, list[Message]]] = defaultdict(
+            lambda: defaultdict(list)
+        )
         self._silenced: set[int] = set()
         self.positions = np.zeros((n_vehicles, 2))  # true positions [m], set by the simulator
 
@@ -88,16 +91,17 @@ class Lan:
             self.stats.messages_sent += 1
             self.stats.bytes_sent += nbytes
             self.stats.bytes_by_sender[sender] += nbytes
-            self._in_flight[k + 1].append((sender, msg))  # the sender's own copy
+            self._in_flight[k + 1][sender].append(msg)  # the sender's own copy
             for r, k_arrive in zip(receivers, when, strict=True):
                 if k_arrive is None:
                     self.stats.messages_lost += 1
                 else:
-                    self._in_flight[k_arrive].append((r, msg))
+                    self._in_flight[k_arrive][r].append(msg)
 
     def deliver(self, k: int, receiver: int) -> list[Message]:
         """Messages that reach ``receiver`` at sample ``k`` (its own broadcasts included)."""
-        out = [m for r, m in self._in_flight.get(k, ()) if r == receiver]
+        arriving = self._in_flight.get(k)
+        out = list(arriving.get(receiver, ())) if arriving is not None else []
         self.stats.messages_delivered += sum(1 for m in out if m.sender != receiver)
         return out
 

@@ -75,10 +75,12 @@ class Measurement:
     depth_m: float
     applied: tuple[float, float, float]  # control applied at k
     gps: tuple[float, float] | None = None
+    #: the vehicle's dead-reckoned movement through the water over k-1 -> k (None: not known)
+    moved: tuple[float, float, float] | None = None
 
     def nbytes(self, bytes_per_float: int) -> int:
         """Size on the wire."""
-        floats = 6 + (2 if self.gps is not None else 0)
+        floats = 6 + (2 if self.gps is not None else 0) + (3 if self.moved is not None else 0)
         return HEADER_BYTES + 1 + floats * bytes_per_float
 
 
@@ -90,10 +92,13 @@ class Estimate:
     k: int
     for_k: int
     poses: np.ndarray  # (n, 3), formation units
+    #: the current's drift per sample (formation units), when LOC estimates it
+    drift: tuple[float, float] | None = None
 
     def nbytes(self, bytes_per_float: int) -> int:
         """Size on the wire."""
-        return HEADER_BYTES + 1 + self.poses.size * bytes_per_float
+        floats = self.poses.size + (2 if self.drift is not None else 0)
+        return HEADER_BYTES + 1 + floats * bytes_per_float
 
 
 @dataclass(frozen=True)

@@ -41,6 +41,7 @@ class RunRecord:
         self.meas_range = np.full(shape, np.nan)
         self.range_to = np.zeros(shape, dtype=np.int32)  # 1-based vehicle ranged to, 0: none
         self.meas_gps = np.full((samples, n, 2), np.nan)
+        self.meas_moved = np.full((samples, n, 3), np.nan)  # dead reckoning of k-1 -> k
         self.nees = np.full(samples, np.nan)  # NEES of the leader-follower offsets
         self.nees_dim = np.zeros(samples, dtype=np.int32)  # its dimension (3 per pair)
 
@@ -78,6 +79,8 @@ class RunRecord:
             self.meas_range[k, i], self.range_to[k, i] = r.range, r.leader
             if r.gps is not None:
                 self.meas_gps[k, i] = r.gps
+            if r.movement is not None:
+                self.meas_moved[k, i] = r.movement
 
     def to_dataset(self, length_m: float, sample_s: float, attrs: dict):
         """The record as an ``xarray.Dataset`` in SI units."""
@@ -146,6 +149,14 @@ class RunRecord:
                 "u_surge": var(self.u[..., 0], "1", "applied surge movement per sample"),
                 "u_sway": var(self.u[..., 1], "1", "applied sway movement per sample"),
                 "u_yaw": var(self.u[..., 2], "rad", "applied yaw per sample"),
+                # the filter's motion input: the movement of k-1 -> k as dead-reckoned at k
+                "dr_forward": var(
+                    self.meas_moved[..., 0] * length_m, "m", "dead-reckoned forward movement"
+                ),
+                "dr_lateral": var(
+                    self.meas_moved[..., 1] * length_m, "m", "dead-reckoned lateral movement"
+                ),
+                "dr_turn": var(self.meas_moved[..., 2], "rad", "dead-reckoned heading change"),
             },
             coords={
                 "sample": ("sample", sample, {"long_name": "formation sample k"}),

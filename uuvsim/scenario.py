@@ -257,6 +257,12 @@ class Sensors(_Section):
     range_dropout: Number = Field(0.05, ge=0, le=1)
     gps_sigma_m: Number = Field(3.0, ge=0)
     gps_depth_m: Number = Field(0.5, gt=0, description="GPS fixes only shallower than this")
+    water_track_sigma_m_s: Number = Field(
+        0.0, ge=0, description="dead reckoning: speed-through-water noise, averaged over Ts"
+    )
+    turn_sigma_deg: Number = Field(
+        0.0, ge=0, description="dead reckoning: noise of the gyro's turn over one sample"
+    )
 
 
 class Localization(_Section):
@@ -270,6 +276,9 @@ class Localization(_Section):
     )
     current_sigma_m_s: Number = Field(
         0.0, ge=0, description="unknown current the filter allows for, as a common drift"
+    )
+    current_from_fixes: bool = Field(
+        False, description="estimate the depth-averaged current from GPS fixes at the surface"
     )
     assumed_range_sigma_m: Number | None = Field(None, gt=0, description="default: the sensor's")
     assumed_heading_sigma_deg: Number | None = Field(None, gt=0)

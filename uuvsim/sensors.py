@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uuvsim.kinematics import displacement, wrap_angle
+from uuvsim.kinematics import wrap_angle
 
 
 @dataclass
@@ -27,6 +27,8 @@ class Readings:
     range: float  # horizontal range to the leader
     leader: int  # 1-based, 0: none
     gps: tuple[float, float] | None
+    #: dead-reckoned movement through the water over the last sample, (forward, lateral, turn)
+    movement: tuple[float, float, float] | None = None
 
 
 class PerfectSensors:
@@ -34,8 +36,17 @@ class PerfectSensors:
 
     def relative(self, i: int, poses: np.ndarray, present: list[int]) -> dict[int, np.ndarray]:
         """d^{ji} of every other vehicle in the water, keyed by 1-based index (``i`` 0-based)."""
-        own = poses[i]
-        return {j + 1: displacement(poses[j], own) for j in present if j != i}
+        others = [j for j in present if j != i]
+        if not others:
+            return {}
+        # displacement() for all of them at once: T(theta^i)(q^j - q^i), the angle wrapped
+        diff = poses[others] - poses[i]
+        c, s = np.cos(poses[i, 2]), np.sin(poses[i, 2])
+        d = np.column_stack(
+            [c * diff[:, 0] + s * diff[:, 1], -s * diff[:, 0] + c * diff[:, 1], diff[:, 2]]
+        )
+        d[:, 2] = wrap_angle(d[:, 2])
+        return {j + 1: row for j, row in zip(others, d, strict=True)}
 
 
 class VehicleSensors:
@@ -50,15 +61,33 @@ class VehicleSensors:
     seed : int
         Seed of this vehicle's noise (one stream per vehicle, so results do not depend on the
         order in which vehicles are read).
+    sample_time_s : float
+        Ts, over which a dead-reckoned movement is integrated.
     """
 
-    def __init__(self, config, length_m: float, seed):
+    def __init__(self, config, length_m: float, seed, sample_time_s: float = 1.0):
         self.c = config
         self.length_m = length_m
+        self.sample_time_s = sample_time_s
         self.rng = np.random.default_rng(seed)
+        # the dead reckoning draws from a stream of its own: the other sensors' noise stays as
+        # it was for a given seed
+        self.track_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
 
-    def read(self, i: int, poses: np.ndarray, depths: np.ndarray, leader: int | None) -> Readings:
-        """Measurements of vehicle ``i`` (0-based) with ``leader`` (1-based; 0 or None: none)."""
+    def read(
+        self,
+        i: int,
+        poses: np.ndarray,
+        depths: np.ndarray,
+        leader: int | None,
+        water_track: np.ndarray | None = None,
+    ) -> Readings:
+        """Measurements of vehicle ``i`` (0-based) with ``leader`` (1-based; 0 or None: none).
+
+        ``water_track`` is the plant's true movement of this vehicle through the water over the
+        last sample, ``(forward [m], lateral [m], turn [rad])`` (see
+        :meth:`uuvsim.plant.base.Plant.water_track`); None or NaN: no dead reckoning yet.
+        """
         c, rng, L = self.c, self.rng, self.length_m
         draws = rng.standard_normal(5)
         drop = rng.random(2)
@@ -86,4 +115,18 @@ class VehicleSensors:
                 float(poses[i, 0] + c.gps_sigma_m * draws[3] / L),
                 float(poses[i, 1] + c.gps_sigma_m * draws[4] / L),
             )
-        return Readings(heading, depth, rng_h, leader or 0, gps)
+        return Readings(heading, depth, rng_h, leader or 0, gps, self._dead_reckoning(water_track))
+
+    def _dead_reckoning(self, water_track) -> tuple[float, float, float] | None:
+        """The movement as the vehicle measures it: speed-through-water and AHRS noise."""
+        if water_track is None or not np.all(np.isfinite(water_track)):
+            return None
+        c, L = self.c, self.length_m
+        draws = self.track_rng.standard_normal(3)
+        along = c.water_track_sigma_m_s * self.sample_time_s
+        turn_sigma = np.radians(c.turn_sigma_deg)  # the gyro's turn, far finer than the AHRS's
+        return (
+            float((water_track[0] + along * draws[0]) / L),
+            float((water_track[1] + along * draws[1]) / L),
+            float(water_track[2] + turn_sigma * draws[2]),
+        )

@@ -29,6 +29,7 @@ from uuvsim.agent.surface import SurfaceFunction
 from uuvsim.currents import CurrentField
 from uuvsim.errors import SimulationError
 from uuvsim.estimation import relative_nees
+from uuvsim.estimation.drift import SurfaceDrift
 from uuvsim.faults import FaultInjector
 from uuvsim.formation import VIRTUAL_LEADER, desired_displacement, effective_leader, slot_of
 from uuvsim.kinematics import displacement
@@ -166,7 +167,8 @@ class Simulation:
         self.wan = Wan(list(sc.tasks))
         self.perfect = PerfectSensors() if sc.localization.filter == "truth" else None
         self.sensors = [
-            VehicleSensors(sc.sensors, units.length_m, [sc.seed, 7, i]) for i in range(n)
+            VehicleSensors(sc.sensors, units.length_m, [sc.seed, 7, i], sc.mission.sample_time)
+            for i in range(n)
         ]
         self.injector = FaultInjector.from_scenario(sc)
         mpc = self.plan.mpc
@@ -239,6 +241,7 @@ class Simulation:
             delay=1,
             guard_threshold=sc.localization.guard_threshold,
             guard_samples=sc.localization.guard_samples,
+            drift=SurfaceDrift() if sc.localization.current_from_fixes else None,
         )
 
     def formation_errors(self, k: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -287,9 +290,13 @@ class Simulation:
                 # everyone is sensed, dropped vehicles too: waiting to be collected, they are
                 # still there to be avoided
                 present = list(range(n))
+                track = self.plant.water_track()  # the movement of k-1 -> k, NaN at k = 0
+                self.plant.reset_water_track()
                 for agent in self.agents:
                     i = agent.index - 1
-                    readings.append(self.sensors[i].read(i, q, depths, agent.range_target()))
+                    readings.append(
+                        self.sensors[i].read(i, q, depths, agent.range_target(), track[i])
+                    )
                     sensed = Sensed(readings[-1])
                     if self.perfect is not None:
                         sensed.pose = q[i].copy()
@@ -370,11 +377,11 @@ class Simulation:
     def _localization_record(self, q: np.ndarray, lead: np.ndarray):
         """The main leader's estimate q_{k|k-1} and the NEES of its leader-follower offsets."""
         for agent in self.agents:
-            if agent.loc is not None and agent.loc.filter is not None and agent.is_main_leader:
-                f = agent.loc.filter
+            if agent.loc is not None and agent.loc.prior is not None and agent.is_main_leader:
+                x, cov = agent.loc.prior
                 pairs = [(int(lead[i]) - 1, i) for i in range(len(lead)) if lead[i] > 0]
-                score = relative_nees(f.x, q.ravel(), f.P, pairs) if pairs else np.nan
-                return f.x.reshape(len(self.names), 3).copy(), score, 3 * len(pairs)
+                score = relative_nees(x, q.ravel(), cov, pairs) if pairs else np.nan
+                return x.reshape(len(self.names), 3).copy(), score, 3 * len(pairs)
         return None, np.nan, 0
 
     def _mirror_mission_updates(self, k: int) -> None:

@@ -37,7 +37,6 @@ class FleetKnowledge:
 
     n_vehicles: int
     horizon: int
-    last_heard: dict[int, int] = field(default_factory=dict)  # vehicle -> sample of last message
     plans: dict[int, Prediction] = field(default_factory=dict)
     vehicle_faults: dict[int, VehicleFaultView] = field(default_factory=dict)
     recovered: list[int] = field(default_factory=list)  # vehicles whose flag stopped, this sample
@@ -47,12 +46,22 @@ class FleetKnowledge:
     mission_updates: dict[int, MissionUpdate] = field(default_factory=dict)  # by task id
     emerge_orders: list[EmergeOrder] = field(default_factory=list)  # delivered this sample
 
+    def __post_init__(self):
+        # sample of the last message from each vehicle (index 1..n; -1: never), as an array so
+        # that merging the gossip of a large fleet costs one vector operation per message
+        self._heard = np.full(self.n_vehicles + 1, -1, dtype=np.int64)
+
+    @property
+    def last_heard(self) -> dict[int, int]:
+        """Vehicle -> sample of the last message heard from it, directly or by gossip."""
+        return {j: int(k) for j, k in enumerate(self._heard) if j and k >= 0}
+
     def absorb(self, messages: list[Message]) -> None:
         """Take in the messages delivered this sample."""
         self.recovered, self.escaped_clear, self.measurements = [], [], []
         self.emerge_orders = []
         for msg in sorted(messages, key=lambda m: (m.sender, m.k, type(m).__name__)):
-            self.last_heard[msg.sender] = max(self.last_heard.get(msg.sender, -1), msg.k)
+            self._heard[msg.sender] = max(self._heard[msg.sender], msg.k)
             if isinstance(msg, Measurement):
                 self.measurements.append(msg)
             elif isinstance(msg, Estimate):
@@ -79,13 +88,15 @@ class FleetKnowledge:
 
     def _merge_heard(self, msg: Prediction) -> None:
         """Take in what the sender says it last heard from each vehicle (gossip)."""
-        for j, heard in enumerate(msg.heard, start=1):
-            if j != msg.sender and heard > self.last_heard.get(j, -1):
-                self.last_heard[j] = heard
+        heard = np.asarray(msg.heard, dtype=np.int64)[: self.n_vehicles]
+        if msg.sender <= heard.size:
+            heard[msg.sender - 1] = -1  # what it says of itself is its own message, counted above
+        view = self._heard[1 : heard.size + 1]
+        np.maximum(view, heard, out=view)
 
     def heard_vector(self) -> tuple[int, ...]:
         """Last sample heard from each vehicle 1..n (-1: never), for the gossip."""
-        return tuple(self.last_heard.get(j, -1) for j in range(1, self.n_vehicles + 1))
+        return tuple(self._heard[1:].tolist())
 
     def prediction_is_fresh(self, vehicle: int, k: int, delay: int = 1) -> bool:
         """Whether ``vehicle``'s motion over the horizon is known.
@@ -111,6 +122,9 @@ class FleetKnowledge:
         msg = self.plans[vehicle]
         shift = max(k - msg.k, 0)
         plan = msg.plan
-        cruise = plan[-1] * np.array([1.0, 1.0, 0.0])
-        rest = plan[shift:]
-        return np.vstack([rest, np.tile(cruise, (p - len(rest), 1))])
+        out = np.empty((p, 3))
+        rest = np.asarray(plan[shift:p], dtype=float)
+        out[: len(rest)] = rest
+        out[len(rest) :, :2] = plan[-1][:2]
+        out[len(rest) :, 2] = 0.0
+        return out

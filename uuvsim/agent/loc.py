@@ -1,10 +1,17 @@
 """LOC: localisation (paper §3.2, §4.1).
 
 Sample time: one formation sample. Every agent broadcasts its measurements (heading, depth,
-range to its leader, GPS at the surface) and its applied control. The main leader runs the A-EKF
-on them and broadcasts its estimate of every pose, predicted for the sample at which it arrives;
-every agent takes its navigation solution from the newest estimate it has, carried forward with
-the vehicles' broadcast plans. FORMCTRL computes its displacements from that solution.
+range to its leader, GPS at the surface), its dead-reckoned movement through the water over the
+last sample and its applied control. The main leader runs the A-EKF on them and broadcasts its
+estimate of every pose, predicted for the sample at which it arrives; every agent takes its
+navigation solution from the newest estimate it has, carried forward with the vehicles'
+broadcast plans. FORMCTRL computes its displacements from that solution.
+
+The filter runs one sample behind the estimate it broadcasts: the movement of k-1 -> k is only
+measured at k, so the prior for k-1 is predicted with the movements the vehicles measured (what
+they really did, the commands they were given being only what they tried to do), updated with
+the measurements of k-1, and then carried to k with the applied controls of k-1 for the
+broadcast. On the kinematic plant, without dead-reckoning noise, both movements are the same.
 
 The divergence guard (§4.1) runs on the main leader: once the *estimated* formation is settled,
 FORMCTRL keeps the estimated displacements at their desired values, so a measured leader-follower
@@ -14,11 +21,13 @@ the guard then orders the fleet to emerge for GPS fixes and restarts the filter.
 
 from __future__ import annotations
 
+import copy
 from collections import deque
 
 import numpy as np
 
 from uuvsim.estimation import AdaptiveEkf, AekfSettings, Measurements, MeasurementSigmas
+from uuvsim.estimation.drift import SurfaceDrift
 from uuvsim.estimation.models import predict_poses
 from uuvsim.messages import Estimate, Measurement
 
@@ -46,6 +55,9 @@ class Localization:
         Divergence guard threshold, formation units.
     guard_samples : int
         Samples the gap must last.
+    drift : SurfaceDrift, optional
+        Estimates the current's drift from GPS fixes and adds it to every predicted movement;
+        None: the filter knows no current.
     """
 
     def __init__(
@@ -59,6 +71,7 @@ class Localization:
         delay: int = 1,
         guard_threshold: float = 0.5,
         guard_samples: int = 5,
+        drift: SurfaceDrift | None = None,
     ):
         self.index = index
         self.n = n_vehicles
@@ -67,6 +80,10 @@ class Localization:
         self.delay = delay
         self.initial_sigma = initial_sigma
         self.filter: AdaptiveEkf | None = None
+        self.drift = drift
+        if drift is not None:
+            drift.fixed_at(0, range(1, n_vehicles + 1))  # the briefing's fixes before the dive
+        self.nav_drift = np.zeros(2)  # drift per sample that came with the newest estimate
         self.nav_base = (0, np.array(initial, float))  # (sample, poses) of the newest estimate
         self.guard_threshold = guard_threshold
         self.guard_gaps: deque[float] = deque(maxlen=guard_samples)
@@ -74,6 +91,11 @@ class Localization:
         self.guard_fired = 0
         self.gps_fixes = 0
         self.last_step = None
+        self.filter_k = 0  # the sample the filter's state is for
+        self.prior: tuple[np.ndarray, np.ndarray] | None = None  # (x, P) broadcast for k
+        # the movements the last broadcast prior was predicted with, and which were guesses
+        self._carried: np.ndarray | None = None
+        self._guessed: set[int] = set()
         # covariance of a guessed movement: half the largest move and turn per sample, squared
         self.guess_cov = np.diag([0.25**2, 0.25**2, 0.5**2])
 
@@ -82,6 +104,8 @@ class Localization:
         """Use a main leader's newer estimate as the navigation solution."""
         if estimate is not None and estimate.for_k >= self.nav_base[0]:
             self.nav_base = (estimate.for_k, np.array(estimate.poses, float))
+            if estimate.drift is not None:
+                self.nav_drift = np.array(estimate.drift, float)
 
     def navigation(self, k: int, knowledge) -> np.ndarray:
         """Poses of the fleet at ``k``: the newest estimate carried forward with the plans."""
@@ -90,6 +114,7 @@ class Localization:
         for t in range(k0, k):
             u = np.array([knowledge.predicted_controls(j, t)[0] for j in range(1, self.n + 1)])
             q = predict_poses(q.ravel(), u.ravel()).reshape(self.n, 3)
+            q[:, :2] += self.nav_drift
         return q
 
     @staticmethod
@@ -104,6 +129,7 @@ class Localization:
             readings.depth_m,
             tuple(float(x) for x in applied),
             readings.gps,
+            readings.movement,
         )
 
     # -- the main leader ----------------------------------------------------------------------
@@ -137,9 +163,19 @@ class Localization:
             sigma = self.initial_sigma
             p0 = np.tile([sigma**2, sigma**2, np.radians(5.0) ** 2], self.n)
             self.filter = AdaptiveEkf(start.ravel(), p0, self.settings)
+            self.filter_k = max(k - 1, 0)
         meas = [m for m in knowledge.measurements if m.k == k - 1]
+        prior = copy.deepcopy(self.filter)
         if k > 0:
-            self.last_step = self.filter.update(self._measurements(meas))
+            if self.filter_k < k - 1:
+                self._predict_measured(k, meas, knowledge)  # prior for k-1
+            if self.drift is not None:
+                x_prior = self.filter.x.reshape(self.n, 3)
+                for m in meas:
+                    if m.gps is not None:
+                        self.drift.observe(k - 1, m.sender, x_prior[m.sender - 1, :2], m.gps)
+            self.last_step = self.filter.update(self._measurements(meas))  # posterior for k-1
+            self.filter_k = k - 1
             self.gps_fixes += sum(1 for m in meas if m.gps is not None)
             applied = {m.sender: m.applied for m in meas}
             u = np.array(
@@ -148,16 +184,50 @@ class Localization:
                     for j in range(1, self.n + 1)
                 ]
             )
-            self.filter.predict(u.ravel())  # prior for sample k
-            for j in range(1, self.n + 1):
-                # neither its measurement nor its plan of k-1 arrived: its movement is a guess
-                if j not in applied and not knowledge.prediction_is_fresh(j, k, 1):
-                    self.filter.add_process_noise(j - 1, self.guess_cov)
+            # neither its measurement nor its plan of k-1 arrived: its movement is a guess
+            guessed = {
+                j
+                for j in range(1, self.n + 1)
+                if j not in applied and not knowledge.prediction_is_fresh(j, k, 1)
+            }
+            prior = copy.deepcopy(self.filter)
+            prior.predict(u.ravel())  # prior for sample k, to broadcast
+            self._drift_along(prior)
+            for j in guessed:
+                prior.add_process_noise(j - 1, self.guess_cov)
+            self._carried, self._guessed = u, guessed
+        self.prior = (prior.x, prior.P)
         self._guard(meas, pairs_desired)
-        q = self.filter.x.reshape(self.n, 3).copy()
+        q = prior.x.reshape(self.n, 3).copy()
         # Broadcast the prior for k as it is: each receiver carries it forward with the controls
         # the vehicles then broadcast (their applied ones), which beats predicting them here.
-        return Estimate(self.index, k, k, q)
+        drift = None if self.drift is None else tuple(float(c) for c in self.drift.per_sample)
+        if drift is not None:
+            self.nav_drift = np.array(drift)
+        return Estimate(self.index, k, k, q, drift)
+
+    def _drift_along(self, ekf: AdaptiveEkf) -> None:
+        """Add the estimated current's drift of one sample to a prediction."""
+        if self.drift is not None:
+            ekf.translate(self.drift.per_sample)
+
+    def _predict_measured(self, k: int, meas: list[Measurement], knowledge) -> None:
+        """Predict the filter from k-2 to k-1 with the movements the vehicles measured.
+
+        A vehicle whose dead reckoning did not arrive moves as the last broadcast prior had it
+        move (its applied control of k-2, else its plan), with the same uncertainty.
+        """
+        moved = {m.sender: m.moved for m in meas if m.moved is not None}
+        carried = self._carried
+        if carried is None:  # a filter started without a broadcast before: the plans
+            carried = np.array(
+                [knowledge.predicted_controls(j, k - 2)[0] for j in range(1, self.n + 1)]
+            )
+        u = np.array([moved.get(j, carried[j - 1]) for j in range(1, self.n + 1)], float)
+        self.filter.predict(u.ravel())
+        self._drift_along(self.filter)
+        for j in self._guessed - set(moved):
+            self.filter.add_process_noise(j - 1, self.guess_cov)
 
     def hand_over(self) -> None:
         """Stop the guard: the agent is no longer the main leader."""

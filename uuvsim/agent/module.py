@@ -353,6 +353,13 @@ class Agent:
             leader_plan = self.knowledge.predicted_controls(leader, k)
         others = sorted(relative)
         neighbours = np.array([relative[j] for j in others]).reshape(-1, 3)
+        # only the nearest enter the collision constraint (the ND-MPC picks them the same way):
+        # fetching the plans of those alone keeps a large fleet's cost per agent flat
+        nearest = np.argsort(
+            np.einsum("ij,ij->i", neighbours[:, :2], neighbours[:, :2]), kind="stable"
+        )[: self.formctrl.settings.neighbours]
+        others = [others[i] for i in nearest]
+        neighbours = neighbours[nearest]
         plans = np.array([self.knowledge.predicted_controls(j, k) for j in others])
         delay = self.config.lan_delay
         trust = np.array([self.knowledge.prediction_is_fresh(j, k, delay) for j in others], float)

@@ -308,6 +308,15 @@ class AdaptiveEkf:
         self._P = self._prior_cov()
         return self.x, self.P
 
+    def translate(self, offset) -> None:
+        """Move every estimated position by the same known ``(dx, dy)`` (a current's drift).
+
+        Known exactly, it changes no covariance.
+        """
+        dx, dy = np.asarray(offset, dtype=float)
+        self._x[0::3] += dx
+        self._x[1::3] += dy
+
     def add_process_noise(self, vehicle: int, cov: np.ndarray) -> None:
         """Add ``cov`` (3x3, world frame) to the covariance of ``vehicle``'s pose (0-based).
 

@@ -1,9 +1,12 @@
 """Re-run LOC offline on a run's log: the same measurements and controls, another filter.
 
 The NetCDF log of a run holds, per sample and vehicle, the applied controls (``u_surge``,
-``u_sway``, ``u_yaw``), the measurements (``meas_heading``, ``meas_range`` to ``range_to``,
+``u_sway``, ``u_yaw``), the dead-reckoned movements of the sample before (``dr_forward``,
+``dr_lateral``, ``dr_turn``), the measurements (``meas_heading``, ``meas_range`` to ``range_to``,
 ``meas_gps_x``, ``meas_gps_y``) and the truth (``x``, ``y``, ``theta``), so any filter setting can
-be compared with another on identical data, free of the closed loop.
+be compared with another on identical data, free of the closed loop. The replay runs the filter
+as LOC does (:mod:`uuvsim.agent.loc`): one sample behind, on the measured movements, each
+estimate carried one sample further with the applied controls.
 
 Examples
 --------
@@ -13,14 +16,21 @@ Examples
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from uuvsim.estimation.aekf import AdaptiveEkf, AekfSettings
+from uuvsim.estimation.drift import SurfaceDrift
 from uuvsim.estimation.models import Measurements
 
 
 def replay(
-    ds, settings: AekfSettings, initial_sigma: float = 0.03, start: np.ndarray | None = None
+    ds,
+    settings: AekfSettings,
+    initial_sigma: float = 0.03,
+    start: np.ndarray | None = None,
+    drift: SurfaceDrift | None = None,
 ) -> np.ndarray:
     """Run a filter over a run's log; return its prior estimates, shape (samples, n, 3).
 
@@ -34,6 +44,8 @@ def replay(
         Standard deviation of the initial position, formation units.
     start : ndarray (n, 3), optional
         Initial estimate (formation units); default the true initial poses.
+    drift : SurfaceDrift, optional
+        Estimate the current from the GPS fixes, as LOC with ``current_from_fixes`` does.
     """
     L = float(ds.attrs["length_unit_m"])
     x = ds["x"].values / L
@@ -43,14 +55,34 @@ def replay(
     q0 = np.column_stack([x[0], y[0], th[0]]) if start is None else np.asarray(start)
     p0 = np.tile([initial_sigma**2, initial_sigma**2, np.radians(5.0) ** 2], n)
     ekf = AdaptiveEkf(q0.ravel(), p0, settings)
-    u = np.stack([ds["u_surge"].values, ds["u_sway"].values, ds["u_yaw"].values], axis=-1)
+    u = np.nan_to_num(
+        np.stack([ds["u_surge"].values, ds["u_sway"].values, ds["u_yaw"].values], axis=-1)
+    )
+    moved = _dead_reckoning(ds, L, u.shape)
     heading = ds["meas_heading"].values
     rng = ds["meas_range"].values / L
     to = ds["range_to"].values
     gx, gy = ds["meas_gps_x"].values / L, ds["meas_gps_y"].values / L
     out = np.full((m, n, 3), np.nan)
+    if drift is not None:
+        drift.fixed_at(0, range(1, n + 1))
+
+    def along(f):
+        if drift is not None:
+            f.translate(drift.per_sample)
+
     for k in range(m):
-        out[k] = ekf.x.reshape(n, 3)
+        if k == 0:
+            out[k] = ekf.x.reshape(n, 3)
+        else:
+            ahead = copy.deepcopy(ekf)  # the prior for k that LOC broadcasts
+            ahead.predict(u[k - 1].ravel())
+            along(ahead)
+            out[k] = ahead.x.reshape(n, 3)
+            # the movement of k-1 -> k as measured, else as commanded
+            step = np.where(np.isfinite(moved[k]), moved[k], u[k - 1])
+            ekf.predict(step.ravel())
+            along(ekf)
         pairs, ranges, gps_ids, gps = [], [], [], []
         for i in range(n):
             if to[k, i] > 0 and np.isfinite(rng[k, i]):
@@ -59,6 +91,8 @@ def replay(
             if np.isfinite(gx[k, i]):
                 gps_ids.append(i)
                 gps.append((gx[k, i], gy[k, i]))
+                if drift is not None:
+                    drift.observe(k, i + 1, ekf.x[3 * i : 3 * i + 2], gps[-1])
         ok = np.isfinite(heading[k])
         ekf.update(
             Measurements(
@@ -70,9 +104,21 @@ def replay(
                 gps=np.array(gps).reshape(-1, 2),
             )
         )
-        step = np.nan_to_num(u[k])
-        ekf.predict(step.ravel())
     return out
+
+
+def _dead_reckoning(ds, length_m: float, shape) -> np.ndarray:
+    """The logged dead-reckoned movements (formation units), NaN where none (older logs too)."""
+    if "dr_forward" not in ds:
+        return np.full(shape, np.nan)
+    return np.stack(
+        [
+            ds["dr_forward"].values / length_m,
+            ds["dr_lateral"].values / length_m,
+            ds["dr_turn"].values,
+        ],
+        axis=-1,
+    )
 
 
 def rmse_relative(ds, estimate: np.ndarray) -> float:

@@ -48,3 +48,41 @@ class Plant(ABC):
     @abstractmethod
     def advance(self, dt: float) -> None:
         """Advance the plant by ``dt`` seconds of simulated time."""
+
+    # -- water track: what each vehicle's own dead reckoning measures --------------------------
+
+    def water_velocity_xy(self) -> np.ndarray:
+        """Horizontal velocity of each vehicle through the water, world frame (n, 2) [m/s].
+
+        What a DVL's water track or a glider's flight model gives; the ocean current is not in
+        it. Plants override this; the default is still water and a vehicle at rest.
+        """
+        return np.zeros((self.n_vehicles, 2))
+
+    def reset_water_track(self) -> None:
+        """Start integrating the movement through the water from the present poses."""
+        self._track_heading = self.poses()[:, 2].copy()
+        self._track_xy = np.zeros((self.n_vehicles, 2))
+        self._track_velocity = self.water_velocity_xy()
+
+    def _integrate_water_track(self, dt: float) -> None:
+        """Add the movement through the water over the ``dt`` just advanced (trapezoid rule)."""
+        if not hasattr(self, "_track_xy"):
+            return
+        velocity = self.water_velocity_xy()
+        self._track_xy += 0.5 * (self._track_velocity + velocity) * dt
+        self._track_velocity = velocity
+
+    def water_track(self) -> np.ndarray:
+        """Movement through the water since :meth:`reset_water_track`, shape (n, 3).
+
+        Per vehicle ``(forward [m], lateral [m], heading change [rad])``, the displacement taken
+        in the vehicle's frame at the reset: the movement ``u`` of eq. (2) in metres.
+        """
+        n = self.n_vehicles
+        if not hasattr(self, "_track_xy"):
+            return np.full((n, 3), np.nan)
+        c, s = np.cos(self._track_heading), np.sin(self._track_heading)
+        dx, dy = self._track_xy.T
+        turn = np.angle(np.exp(1j * (self.poses()[:, 2] - self._track_heading)))
+        return np.column_stack([c * dx + s * dy, -s * dx + c * dy, turn])

@@ -72,8 +72,10 @@ class KinematicPlant(Plant):
         c, s = np.cos(th), np.sin(th)
         v, sw, w, heave = self._cmd.T * dt
         drift = self.water_velocity() * dt
-        self._q[:, 0] += c * v - s * sw + drift[:, 0]
-        self._q[:, 1] += s * v + c * sw + drift[:, 1]
+        through_water = np.column_stack([c * v - s * sw, s * v + c * sw])
+        self._q[:, :2] += through_water + drift
         self._q[:, 2] += w
         self._depth = np.maximum(self._depth + heave, 0.0)
         self.time += dt
+        if hasattr(self, "_track_xy"):  # exact: eq. (2) moves in a straight line per step
+            self._track_xy += through_water

@@ -285,6 +285,14 @@ class MujocoPlant(Plant):
         if not np.all(np.isfinite(self.data.qpos)) or not np.all(np.isfinite(self.data.qvel)):
             raise SimulationError(f"MuJoCo plant state is not finite at t = {self.data.time} s")
         self.time = self.data.time
+        self._integrate_water_track(dt)
+
+    def water_velocity_xy(self) -> np.ndarray:
+        """Horizontal velocity of each hull through the water, world frame (n, 2) [m/s]."""
+        pos, _ = self._pose()
+        vel = self.data.qvel[self._dadr[:, None] + np.arange(2)]
+        cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], self.data.time)
+        return vel - np.column_stack([cu, cv])
 
     # -- extra read-outs and fault hooks -----------------------------------------------------
 
