@@ -54,10 +54,13 @@ class EscapeStatus:
     sender: int
     k: int
     clear: bool
+    #: the movement it applies at k (it then holds speed on a straight course), so that the
+    #: others plan round where it goes rather than where it was
+    move: tuple[float, float, float] | None = None
 
     def nbytes(self, bytes_per_float: int) -> int:
         """Size on the wire."""
-        return HEADER_BYTES + 1
+        return HEADER_BYTES + 1 + (3 * bytes_per_float if self.move is not None else 0)
 
 
 @dataclass(frozen=True)

@@ -45,6 +45,7 @@ class FleetKnowledge:
     estimate: Estimate | None = None  # the newest estimate from a main leader
     mission_updates: dict[int, MissionUpdate] = field(default_factory=dict)  # by task id
     emerge_orders: list[EmergeOrder] = field(default_factory=list)  # delivered this sample
+    escaping: dict[int, EscapeStatus] = field(default_factory=dict)  # newest status by vehicle
 
     def __post_init__(self):
         # sample of the last message from each vehicle (index 1..n; -1: never), as an array so
@@ -83,8 +84,10 @@ class FleetKnowledge:
                 view = self.vehicle_faults.get(msg.sender)
                 if view is None or view.since != msg.since:
                     self.vehicle_faults[msg.sender] = VehicleFaultView(msg.since, msg.recoverable)
-            elif isinstance(msg, EscapeStatus) and msg.clear:
-                self.escaped_clear.append(msg.sender)
+            elif isinstance(msg, EscapeStatus):
+                self.escaping[msg.sender] = msg
+                if msg.clear:
+                    self.escaped_clear.append(msg.sender)
 
     def _merge_heard(self, msg: Prediction) -> None:
         """Take in what the sender says it last heard from each vehicle (gossip)."""
@@ -105,6 +108,9 @@ class FleetKnowledge:
         """
         if vehicle in self.vehicle_faults:
             return True
+        escape = self.escaping.get(vehicle)
+        if escape is not None and escape.move is not None and k - escape.k <= delay:
+            return True
         msg = self.plans.get(vehicle)
         return msg is not None and k - msg.k <= delay
 
@@ -117,6 +123,13 @@ class FleetKnowledge:
         means no motion is assumed.
         """
         p = self.horizon
+        escape = self.escaping.get(vehicle)
+        if escape is not None and escape.move is not None and k - escape.k <= 1:
+            # leaving the fleet: the movement it broadcast, then its speed on a straight course
+            out = np.tile(np.array(escape.move, dtype=float) * [1.0, 1.0, 0.0], (p, 1))
+            if k == escape.k:
+                out[0] = escape.move
+            return out
         if vehicle in self.vehicle_faults or vehicle not in self.plans:
             return np.zeros((p, 3))
         msg = self.plans[vehicle]

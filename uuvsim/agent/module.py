@@ -207,7 +207,8 @@ class Agent:
             self.status = AgentStatus.ESCAPING
             emergency = True
             setpoint, clear = self.escape.step(self._neighbours_xy(nav), self.formctrl.u_last)
-            messages.append(EscapeStatus(self.index, k, clear))
+            move = tuple(float(x) for x in setpoint)
+            messages.append(EscapeStatus(self.index, k, clear, move))
         elif in_vehicle_fault:
             self.status = AgentStatus.VEHICLE_FAULT
             self.formctrl.forget_plan()
