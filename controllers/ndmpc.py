@@ -33,7 +33,6 @@ from controllers.compiled_sqp import CompiledSqp
 NO_NEIGHBOUR = 1.0e3  # formation units: where unused collision-constraint slots are parked
 NO_STABILITY_BOUND = 1.0e9  # r_k when the stability constraint does not apply this sample
 CLEARANCE_PENALTY = 1.0e2  # weight of the later-step clearance slack (formation units squared)
-FIRST_CLEARANCE_PENALTY = 1.0e3  # the same after the first move: as heavy as (20)'s
 
 
 @dataclass(frozen=True)
@@ -170,7 +169,6 @@ class NdmpcProblem:
         NBW = ca.SX.sym("NBW", m)  # 1 where a neighbour's plan is fresh enough to plan round it
         r_k = ca.SX.sym("r_k", 1)  # stability bound (21)
         clear = ca.SX.sym("clear", m)  # slack of the later-step clearances
-        clear_next = ca.SX.sym("clear_next", m)  # slack of the clearance after the first move
         params = ca.vertcat(
             d0, d_ref, ca.vec(UL), ca.vec(Uprev), u_last, ca.vec(NB), ca.vec(NBU), NBC, NBW, r_k
         )
@@ -198,37 +196,27 @@ class NdmpcProblem:
         # (22): the first move keeps the safety distance from where each neighbour is now, which
         # covers any move the neighbour makes meanwhile (a hard constraint; for a neighbour that is
         # already closer, the first move may not bring it closer still, so the problem stays
-        # feasible). After every move, the first included, the neighbours are also predicted with
-        # their broadcast plans and the same distance is kept softly (an exact L1 penalty), so
-        # that the plan steers round a stopped vehicle instead of running into (22) again at every
-        # sample; after the first move as heavily as (20) is kept, so that two vehicles closer
-        # than (22)'s distance whose paths cross (the "no closer" rule alone lets both close in at
-        # once) keep clear of each other.
+        # feasible). Beyond the first move the neighbours are predicted with their broadcast plans
+        # and the same distance is kept softly (an exact L1 penalty), so that the plan steers round
+        # a stopped vehicle instead of running into (22) again at every sample.
         safety = s.safety_distance
-        later, first = [], []  # per neighbour, the slacks its clearances need
+        shortfall = []  # per neighbour, the slack its later-step clearances need
         for j in range(m):
             g.append(ca.sumsqr(NB[:2, j] - U[:2, 0]) - NBC[j])
             lbg.append(0.0)
             ubg.append(ca.inf)
             dn = NB[:, j]
             worst = 0
-            for h in range(p):
-                # where the neighbour is after move h of both, as its broadcast plan has it
+            for h in range(p - 1):
                 dn = _formation_step(dn, U[:, h], NBU[3 * h : 3 * h + 3, j])
-                gap = safety**2 - ca.sumsqr(dn[:2])
-                g.append(-gap + (clear_next[j] if h == 0 else clear[j]))
+                nxt = _formation_step(dn, U[:, h + 1], NBU[3 * h + 3 : 3 * h + 6, j])
+                g.append(ca.sumsqr(nxt[:2]) - safety**2 + clear[j])
                 lbg.append(0.0)
                 ubg.append(ca.inf)
-                if h == 0:
-                    first.append(ca.fmax(0, gap))
-                else:
-                    worst = ca.fmax(worst, gap)
-            later.append(worst)
-            cost += NBW[j] * (
-                CLEARANCE_PENALTY * clear[j] + FIRST_CLEARANCE_PENALTY * clear_next[j]
-            )
-        shortfall = later + first
-        x = ca.vertcat(ca.vec(U), clear, clear_next)
+                worst = ca.fmax(worst, safety**2 - ca.sumsqr(nxt[:2]))
+            shortfall.append(worst)
+            cost += CLEARANCE_PENALTY * NBW[j] * clear[j]
+        x = ca.vertcat(ca.vec(U), clear)
         if s.stability != "off":
             # (20): terminal stage of the shifted previous plan completed by the new last control
             dc = d0
@@ -280,10 +268,10 @@ class NdmpcProblem:
             **(ipopt_options or {}),
         }
         self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
-        lbx = np.concatenate([np.tile(s.lower, p), np.zeros(2 * m)])
+        lbx = np.concatenate([np.tile(s.lower, p), np.zeros(m)])
         # a clearance slack never needs more than safety²; the bound keeps the SQP steps finite
         # where a slack costs nothing (a neighbour without a fresh plan)
-        ubx = np.concatenate([np.tile(s.upper, p), np.full(2 * m, safety**2)])
+        ubx = np.concatenate([np.tile(s.upper, p), np.full(m, safety**2)])
         if self._has_slack:
             lbx, ubx = np.append(lbx, 0.0), np.append(ubx, np.inf)
         self._lbx, self._ubx = lbx, ubx

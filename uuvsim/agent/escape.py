@@ -26,7 +26,9 @@ class EscapeManoeuvre:
         self.clear_distance = clear_distance
         self.speed = settings.v_max if speed is None else speed
 
-    def step(self, neighbours: np.ndarray, u_last: np.ndarray) -> tuple[np.ndarray, bool]:
+    def step(
+        self, neighbours: np.ndarray, u_last: np.ndarray, predicted: np.ndarray | None = None
+    ) -> tuple[np.ndarray, bool]:
         """Escape control for this sample and whether the vehicle is already clear.
 
         Parameters
@@ -35,6 +37,8 @@ class EscapeManoeuvre:
             The other vehicles' (x, y) in this vehicle's frame.
         u_last : ndarray (3,)
             The control applied last sample.
+        predicted : ndarray (q, 2), optional
+            Where their broadcast plans put them after this sample, same frame and order.
         """
         s = self.settings
         if len(neighbours) == 0:
@@ -47,18 +51,28 @@ class EscapeManoeuvre:
         target = np.clip(target, s.lower, s.upper)
         step = np.clip(target - u_last, -s.max_increment, s.max_increment)
         u = np.clip(u_last + step, s.lower, s.upper)
-        return self._keep_clear(u, u_last, neighbours, dist), clear
+        return self._keep_clear(u, u_last, neighbours, dist, predicted), clear
 
-    def _keep_clear(self, u, u_last, neighbours, dist) -> np.ndarray:
+    def _keep_clear(self, u, u_last, neighbours, dist, predicted=None) -> np.ndarray:
         """Slow down, within the increment bound, until the move keeps (22)'s distance.
 
-        As in FORMCTRL, a neighbour that is already closer may not come closer still.
+        As in FORMCTRL, a neighbour that is already closer may not come closer still; and the
+        move keeps the collision distance from where the neighbours' plans take them (two
+        vehicles on crossing paths can each keep clear of where the other is and still meet).
+        With no speed that does both, the one that keeps the most room.
         """
         s = self.settings
         bound = np.minimum(s.safety_distance, dist * (1.0 - 1e-9))
         slowest = max(s.v_min, u_last[0] - s.dv_max)
+        best, room_best = slowest, -np.inf
         for v in np.linspace(u[0], slowest, 9):
             move = np.array([v, u[1]])
-            if np.all(np.linalg.norm(neighbours - move, axis=1) >= bound):
+            room = np.linalg.norm(neighbours - move, axis=1) - bound
+            if predicted is not None and len(predicted):
+                ahead = np.linalg.norm(predicted - move, axis=1) - s.collision_distance
+                room = np.concatenate([room, ahead])
+            if np.all(room >= 0):
                 return np.array([v, u[1], u[2]])
-        return np.array([slowest, u[1], u[2]])
+            if room.min() > room_best:
+                best, room_best = v, room.min()
+        return np.array([best, u[1], u[2]])

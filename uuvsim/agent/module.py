@@ -206,7 +206,9 @@ class Agent:
         elif self._escaping():
             self.status = AgentStatus.ESCAPING
             emergency = True
-            setpoint, clear = self.escape.step(self._neighbours_xy(nav), self.formctrl.u_last)
+            setpoint, clear = self.escape.step(
+                self._neighbours_xy(nav), self.formctrl.u_last, self._neighbours_ahead(k, nav)
+            )
             move = tuple(float(x) for x in setpoint)
             messages.append(EscapeStatus(self.index, k, clear, move))
         elif in_vehicle_fault:
@@ -337,6 +339,18 @@ class Agent:
         if not relative:
             return np.zeros((0, 2))
         return np.array([d[:2] for d in relative.values()])
+
+    def _neighbours_ahead(self, k: int, nav) -> np.ndarray:
+        """Where the others' plans put them after sample k, (x, y) in this vehicle's frame."""
+        relative = nav[1]
+        if not relative:
+            return np.zeros((0, 2))
+        out = []
+        for j, d in relative.items():
+            v, s = self.knowledge.predicted_controls(j, k)[0][:2]
+            c, sn = np.cos(d[2]), np.sin(d[2])  # its heading in this vehicle's frame
+            out.append([d[0] + c * v - sn * s, d[1] + sn * v + c * s])
+        return np.array(out)
 
     def _formctrl(self, k: int, nav) -> tuple[np.ndarray, np.ndarray]:
         pose, relative = nav[0], nav[1]
