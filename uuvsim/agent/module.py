@@ -209,8 +209,7 @@ class Agent:
             setpoint, clear = self.escape.step(
                 self._neighbours_xy(nav), self.formctrl.u_last, self._neighbours_ahead(k, nav)
             )
-            move = tuple(float(x) for x in setpoint)
-            messages.append(EscapeStatus(self.index, k, clear, move))
+            escape_clear = clear
         elif in_vehicle_fault:
             self.status = AgentStatus.VEHICLE_FAULT
             self.formctrl.forget_plan()
@@ -225,6 +224,10 @@ class Agent:
             messages.append(Prediction(self.index, k, plan, self.knowledge.heard_vector()))
         applied = self.lowctrl.set_setpoint(setpoint, depth_target, emergency)
         self.formctrl.note_applied(applied)
+        if self.status == AgentStatus.ESCAPING:
+            # what it really does (a glider's emergency ascent does not steer), for the others
+            move = tuple(float(x) for x in applied)
+            messages.append(EscapeStatus(self.index, k, escape_clear, move))
         if self.loc is not None:
             messages.append(self.loc.measurement(k, self.index, sensed.readings, applied))
         fleet = nav[2] if nav[2] is not None else None
