@@ -106,3 +106,35 @@ def test_surface_drift_learns_the_current_and_the_replay_reproduces_the_estimate
             drift=SurfaceDrift(),
         )
     np.testing.assert_allclose(again[:60], est[:60], atol=1e-6)
+
+
+def test_ranges_to_every_vehicle_are_logged_and_replayed(tmp_path):
+    overrides = ['sensors.range_to="all"', "faults.f1.enabled=false", "mission.samples=50"]
+    sc = load_scenario(scenario_path("paper_sect5_loc"), overrides)
+    result = Simulation(sc).run()
+    write_outputs(result, tmp_path, plot=False)
+    est = result.record.estimate
+    with xr.open_dataset(tmp_path / "trajectory.nc") as ds:
+        ranges = ds["meas_range_all"].values
+        # four ranges per vehicle and sample, less the 5 % dropouts; none to itself
+        assert np.all(np.isnan(ranges[:, np.arange(5), np.arange(5)]))
+        assert 0.9 < np.isfinite(ranges).sum() / (50 * 5 * 4) < 1.0
+        again = replay(
+            ds, settings_of(sc, True), sc.localization.initial_sigma_m / 100.0, start=est[0]
+        )
+    np.testing.assert_allclose(again[:45], est[:45], atol=1e-6)
+    # more ranges, a better relative estimate than with the leader's range alone
+    leader_only = Simulation(load_scenario(scenario_path("paper_sect5_loc"), overrides[1:])).run()
+    assert rmse(est, result) < rmse(leader_only.record.estimate, leader_only)
+
+
+def rmse(est, result):
+    q = result.record.q[: result.record.samples]
+    lead = result.record.leader[: result.record.samples]
+    errs = [
+        (est[k, lead[k, i] - 1, :2] - est[k, i, :2]) - (q[k, lead[k, i] - 1, :2] - q[k, i, :2])
+        for k in range(1, len(q))
+        for i in range(5)
+        if lead[k, i] > 0
+    ]
+    return float(np.sqrt(np.mean(np.sum(np.square(errs), axis=1))))

@@ -80,11 +80,14 @@ class Measurement:
     gps: tuple[float, float] | None = None
     #: the vehicle's dead-reckoned movement through the water over k-1 -> k (None: not known)
     moved: tuple[float, float, float] | None = None
+    #: ranges to every vehicle heard, ((vehicle, range), ...), when it ranges to all
+    ranges: tuple[tuple[int, float], ...] | None = None
 
     def nbytes(self, bytes_per_float: int) -> int:
         """Size on the wire."""
         floats = 6 + (2 if self.gps is not None else 0) + (3 if self.moved is not None else 0)
-        return HEADER_BYTES + 1 + floats * bytes_per_float
+        extra = 0 if self.ranges is None else len(self.ranges) * (1 + bytes_per_float)
+        return HEADER_BYTES + 1 + floats * bytes_per_float + extra
 
 
 @dataclass(frozen=True)

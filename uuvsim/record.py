@@ -42,6 +42,7 @@ class RunRecord:
         self.range_to = np.zeros(shape, dtype=np.int32)  # 1-based vehicle ranged to, 0: none
         self.meas_gps = np.full((samples, n, 2), np.nan)
         self.meas_moved = np.full((samples, n, 3), np.nan)  # dead reckoning of k-1 -> k
+        self.meas_range_all = None  # (samples, n, n): ranges to every vehicle, when taken
         self.nees = np.full(samples, np.nan)  # NEES of the leader-follower offsets
         self.nees_dim = np.zeros(samples, dtype=np.int32)  # its dimension (3 per pair)
 
@@ -81,6 +82,12 @@ class RunRecord:
                 self.meas_gps[k, i] = r.gps
             if r.movement is not None:
                 self.meas_moved[k, i] = r.movement
+            if r.ranges is not None:
+                if self.meas_range_all is None:
+                    n = len(self.names)
+                    self.meas_range_all = np.full((self.capacity, n, n), np.nan)
+                for j, value in r.ranges:
+                    self.meas_range_all[k, i, j - 1] = value
 
     def to_dataset(self, length_m: float, sample_s: float, attrs: dict):
         """The record as an ``xarray.Dataset`` in SI units."""
@@ -94,6 +101,13 @@ class RunRecord:
         def var(data, units, long_name, **extra):
             return (per, data[:m], {"units": units, "long_name": long_name, **extra})
 
+        extra = {}
+        if self.meas_range_all is not None:
+            extra["meas_range_all"] = (
+                ("sample", "vehicle", "other"),
+                self.meas_range_all[:m] * length_m,
+                {"units": "m", "long_name": "horizontal acoustic range from vehicle to other"},
+            )
         ds = xr.Dataset(
             {
                 "x": var(
@@ -157,6 +171,7 @@ class RunRecord:
                     self.meas_moved[..., 1] * length_m, "m", "dead-reckoned lateral movement"
                 ),
                 "dr_turn": var(self.meas_moved[..., 2], "rad", "dead-reckoned heading change"),
+                **extra,
             },
             coords={
                 "sample": ("sample", sample, {"long_name": "formation sample k"}),
@@ -166,6 +181,7 @@ class RunRecord:
                     {"long_name": "NEES of the estimated leader-follower offsets", "units": "1"},
                 ),
                 "vehicle": ("vehicle", np.array(self.names, dtype=object)),
+                **({"other": ("other", np.array(self.names, dtype=object))} if extra else {}),
                 "time": ("sample", sample * sample_s, {"units": "s", "standard_name": "time"}),
             },
             attrs={

@@ -255,6 +255,11 @@ class Sensors(_Section):
     range_sigma_m: Number = Field(0.3, ge=0, description="acoustic slant range to the leader")
     range_bias_m: Number = 0.0
     range_dropout: Number = Field(0.05, ge=0, le=1)
+    range_to: Literal["leader", "all"] = Field(
+        "leader",
+        description="ranges to the leader only (the paper), or one-way travel-time ranges to "
+        "every vehicle heard",
+    )
     gps_sigma_m: Number = Field(3.0, ge=0)
     gps_depth_m: Number = Field(0.5, gt=0, description="GPS fixes only shallower than this")
     water_track_sigma_m_s: Number = Field(

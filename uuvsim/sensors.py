@@ -29,6 +29,8 @@ class Readings:
     gps: tuple[float, float] | None
     #: dead-reckoned movement through the water over the last sample, (forward, lateral, turn)
     movement: tuple[float, float, float] | None = None
+    #: with ``range_to = "all"``: (vehicle, horizontal range) to every other vehicle
+    ranges: tuple[tuple[int, float], ...] | None = None
 
 
 class PerfectSensors:
@@ -72,7 +74,9 @@ class VehicleSensors:
         self.rng = np.random.default_rng(seed)
         # the dead reckoning draws from a stream of its own: the other sensors' noise stays as
         # it was for a given seed
-        self.track_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
+        streams = np.random.SeedSequence(seed).spawn(2)
+        self.track_rng = np.random.default_rng(streams[0])
+        self.range_rng = np.random.default_rng(streams[1])
 
     def read(
         self,
@@ -115,7 +119,36 @@ class VehicleSensors:
                 float(poses[i, 0] + c.gps_sigma_m * draws[3] / L),
                 float(poses[i, 1] + c.gps_sigma_m * draws[4] / L),
             )
-        return Readings(heading, depth, rng_h, leader or 0, gps, self._dead_reckoning(water_track))
+        return Readings(
+            heading,
+            depth,
+            rng_h,
+            leader or 0,
+            gps,
+            self._dead_reckoning(water_track),
+            self._ranges_to_all(i, poses, depths) if c.range_to == "all" else None,
+        )
+
+    def _ranges_to_all(self, i: int, poses: np.ndarray, depths: np.ndarray):
+        """One-way travel-time ranges to every other vehicle, made horizontal with the depths.
+
+        Every broadcast of the TDMA cycle is timed on arrival (synchronised clocks), so each
+        vehicle ranges to every vehicle it hears. Own noise stream: the other sensors draw as
+        with ranges to the leader only.
+        """
+        c, L = self.c, self.length_m
+        n = len(poses)
+        draws = self.range_rng.standard_normal(n)
+        drop = self.range_rng.random(n)
+        out = []
+        for j in range(n):
+            if j == i or drop[j] < c.range_dropout:
+                continue
+            horizontal = float(np.hypot(*(poses[j, :2] - poses[i, :2]))) * L
+            dz = float(depths[j] - depths[i])
+            slant = np.hypot(horizontal, dz) + c.range_bias_m + c.range_sigma_m * draws[j]
+            out.append((j + 1, float(np.sqrt(max(slant**2 - dz**2, 0.0))) / L))
+        return tuple(out)
 
     def _dead_reckoning(self, water_track) -> tuple[float, float, float] | None:
         """The movement as the vehicle measures it: speed-through-water and AHRS noise."""

@@ -130,6 +130,7 @@ class Localization:
             tuple(float(x) for x in applied),
             readings.gps,
             readings.movement,
+            readings.ranges,
         )
 
     # -- the main leader ----------------------------------------------------------------------
@@ -237,7 +238,11 @@ class Localization:
     def _measurements(self, meas: list[Measurement]) -> Measurements:
         pairs, ranges, head_ids, heads, gps_ids, gps = [], [], [], [], [], []
         for m in sorted(meas, key=lambda m: m.sender):
-            if m.leader and np.isfinite(m.range):
+            if m.ranges is not None:  # to every vehicle heard (the leader among them)
+                for j, r in m.ranges:
+                    pairs.append((j - 1, m.sender - 1))
+                    ranges.append(r)
+            elif m.leader and np.isfinite(m.range):
                 pairs.append((m.leader - 1, m.sender - 1))
                 ranges.append(m.range)
             if np.isfinite(m.heading):

@@ -62,6 +62,7 @@ def replay(
     heading = ds["meas_heading"].values
     rng = ds["meas_range"].values / L
     to = ds["range_to"].values
+    rng_all = ds["meas_range_all"].values / L if "meas_range_all" in ds else None
     gx, gy = ds["meas_gps_x"].values / L, ds["meas_gps_y"].values / L
     out = np.full((m, n, 3), np.nan)
     if drift is not None:
@@ -85,7 +86,11 @@ def replay(
             along(ekf)
         pairs, ranges, gps_ids, gps = [], [], [], []
         for i in range(n):
-            if to[k, i] > 0 and np.isfinite(rng[k, i]):
+            if rng_all is not None:  # ranges to every vehicle heard, as LOC takes them
+                for j in np.flatnonzero(np.isfinite(rng_all[k, i])):
+                    pairs.append((int(j), i))
+                    ranges.append(rng_all[k, i, j])
+            elif to[k, i] > 0 and np.isfinite(rng[k, i]):
                 pairs.append((int(to[k, i]) - 1, i))
                 ranges.append(rng[k, i])
             if np.isfinite(gx[k, i]):
