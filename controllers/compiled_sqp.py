@@ -221,10 +221,22 @@ class CompiledSqp:
         lam_x0: np.ndarray | None = None,
         lam_g0: np.ndarray | None = None,
     ) -> SolveOutcome:
-        """Solve from the initial guess ``x0`` (full vector) with parameters ``p``.
+        """Solve from an initial guess.
 
-        ``lam_x0`` and ``lam_g0`` (full vectors, as :class:`SolveOutcome` returns them) warm-start
-        the multipliers; default zeros.
+        Parameters
+        ----------
+        x0 : ndarray
+            Initial guess of the full decision vector (fixed entries included).
+        p : ndarray
+            The parameters.
+        lam_x0, lam_g0 : ndarray, optional
+            Multipliers to start from (full vectors, as :class:`SolveOutcome` returns them);
+            default zeros.
+
+        Returns
+        -------
+        SolveOutcome
+            The SQP method's result if it passes the KKT check, else the IPOPT rescue's.
         """
         self._in["x0"][:] = np.asarray(x0, float)[self._free]
         self._in["p"][:] = p
@@ -300,12 +312,14 @@ class _QuietStdout:
     qpOASES prints its licence banner when a QP memory is created and, whatever its print
     level, some error messages when a QP is infeasible (its global message handler is shared by
     every QP in the process); the SQP method handles those cases, so the text is noise. Cheap
-    enough (about a microsecond) to wrap every solve.
+    enough (about two microseconds) to wrap every solve. Blocks may nest (only the outermost
+    one redirects); the solvers are called from one thread per process.
     """
 
     def __init__(self):
         self._null = None
         self._saved = None
+        self._depth = 0
         try:
             fflush = ctypes.CDLL(None).fflush
             fflush.argtypes = [ctypes.c_void_p]
@@ -314,20 +328,28 @@ class _QuietStdout:
             self._fflush = None
 
     def __enter__(self):
+        self._depth += 1
+        if self._depth > 1:
+            return self
+        saved = None
         try:
             sys.stdout.flush()
             if self._null is None:
                 self._null = os.open(os.devnull, os.O_WRONLY)
             if self._fflush is not None:
                 self._fflush(None)
-            self._saved = os.dup(1)
+            saved = os.dup(1)
             os.dup2(self._null, 1)
+            self._saved = saved
         except (OSError, ValueError, AttributeError):  # no real descriptor 1: nothing to silence
+            if saved is not None:
+                os.close(saved)
             self._saved = None
         return self
 
     def __exit__(self, *exc):
-        if self._saved is not None:
+        self._depth -= 1
+        if self._depth == 0 and self._saved is not None:
             if self._fflush is not None:
                 self._fflush(None)  # what C buffered goes to /dev/null, not after the restore
             os.dup2(self._saved, 1)
@@ -384,13 +406,16 @@ def _compiled(functions: list[ca.Function], name: str) -> dict[str, ca.Function]
         library = folder / f"{name}_{digest[:20]}.so"
         if not library.exists():
             folder.mkdir(parents=True, exist_ok=True)
-            partial = folder / f".{library.name}.{os.getpid()}.tmp"
+            handle, partial_name = tempfile.mkstemp(prefix=f".{library.name}.", dir=folder)
+            os.close(handle)
+            partial = Path(partial_name)  # private to this compile, whoever else compiles
             cmd = [compiler, "-O2", "-fPIC", "-shared", str(source), "-o", str(partial), "-lm"]
             try:
                 subprocess.run(cmd, check=True, capture_output=True)
+                os.replace(partial, library)  # atomic: others see all of it or nothing
             except (OSError, subprocess.CalledProcessError) as err:
-                log.warning("compiling %s failed (%s): it runs uncompiled", name, err)
                 partial.unlink(missing_ok=True)
-                return None
-            os.replace(partial, library)  # atomic: other processes see all of it or nothing
+                if not library.exists():
+                    log.warning("compiling %s failed (%s): it runs uncompiled", name, err)
+                    return None
     return {F.name(): ca.external(F.name(), str(library)) for F in functions}

@@ -77,6 +77,10 @@ class Lan:
         else:
             self._silenced.discard(vehicle)
 
+    def transmitting(self) -> set[int]:
+        """The vehicles (1-based) whose modems transmit: the ones a receiver can range to."""
+        return {v for v in range(1, self.n + 1) if v not in self._silenced}
+
     def send(self, k: int, sender: int, messages: list[Message]) -> None:
         """Broadcast ``sender``'s messages of sample ``k`` in its slot."""
         if sender in self._silenced or not messages:

@@ -85,12 +85,31 @@ class VehicleSensors:
         depths: np.ndarray,
         leader: int | None,
         water_track: np.ndarray | None = None,
+        heard: set[int] | None = None,
     ) -> Readings:
-        """Measurements of vehicle ``i`` (0-based) with ``leader`` (1-based; 0 or None: none).
+        """Measurements of one vehicle.
 
-        ``water_track`` is the plant's true movement of this vehicle through the water over the
-        last sample, ``(forward [m], lateral [m], turn [rad])`` (see
-        :meth:`uuvsim.plant.base.Plant.water_track`); None or NaN: no dead reckoning yet.
+        Parameters
+        ----------
+        i : int
+            The vehicle (0-based).
+        poses : ndarray (n, 3)
+            True poses of the fleet, formation units.
+        depths : ndarray (n,)
+            True depths [m].
+        leader : int or None
+            The vehicle it ranges to (1-based; 0 or None: none).
+        water_track : ndarray (3,), optional
+            Its true movement through the water over the last sample, ``(forward [m],
+            lateral [m], turn [rad])`` (:meth:`uuvsim.plant.base.Plant.water_track`); None or
+            NaN: no dead reckoning yet.
+        heard : set of int, optional
+            With ``range_to = "all"``: the vehicles (1-based) whose modems transmit this
+            sample, the ones it can range to; default all.
+
+        Returns
+        -------
+        Readings
         """
         c, rng, L = self.c, self.rng, self.length_m
         draws = rng.standard_normal(5)
@@ -126,10 +145,12 @@ class VehicleSensors:
             leader or 0,
             gps,
             self._dead_reckoning(water_track),
-            self._ranges_to_all(i, poses, depths) if c.range_to == "all" else None,
+            self._ranges_to_all(i, poses, depths, heard, leader, rng_h)
+            if c.range_to == "all"
+            else None,
         )
 
-    def _ranges_to_all(self, i: int, poses: np.ndarray, depths: np.ndarray):
+    def _ranges_to_all(self, i, poses, depths, heard, leader, leader_range):
         """One-way travel-time ranges to every other vehicle, made horizontal with the depths.
 
         Every broadcast of the TDMA cycle is timed on arrival (synchronised clocks), so each
@@ -142,7 +163,13 @@ class VehicleSensors:
         drop = self.range_rng.random(n)
         out = []
         for j in range(n):
-            if j == i or drop[j] < c.range_dropout:
+            if j == i or (heard is not None and j + 1 not in heard):
+                continue
+            if leader and j + 1 == leader:  # the range to the leader, as read() took it
+                if np.isfinite(leader_range):
+                    out.append((j + 1, leader_range))
+                continue
+            if drop[j] < c.range_dropout:
                 continue
             horizontal = float(np.hypot(*(poses[j, :2] - poses[i, :2]))) * L
             dz = float(depths[j] - depths[i])

@@ -292,10 +292,13 @@ class Simulation:
                 present = list(range(n))
                 track = self.plant.water_track()  # the movement of k-1 -> k, NaN at k = 0
                 self.plant.reset_water_track()
+                heard = self.lan.transmitting()
                 for agent in self.agents:
                     i = agent.index - 1
                     readings.append(
-                        self.sensors[i].read(i, q, depths, agent.range_target(), track[i])
+                        self.sensors[i].read(
+                            i, q, depths, agent.range_target(), track[i], heard=heard
+                        )
                     )
                     sensed = Sensed(readings[-1])
                     if self.perfect is not None:

@@ -39,6 +39,13 @@ class EscapeManoeuvre:
             The control applied last sample.
         predicted : ndarray (q, 2), optional
             Where their broadcast plans put them after this sample, same frame and order.
+
+        Returns
+        -------
+        u : ndarray (3,)
+            The escape control (v, s, w) for this sample.
+        clear : bool
+            Whether it is ``clear_distance`` from every vehicle already.
         """
         s = self.settings
         if len(neighbours) == 0:

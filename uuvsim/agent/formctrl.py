@@ -151,6 +151,7 @@ class FormationController:
         elapsed = sol.solve_ms
         if self._stuck(d, d_ref):
             sol, extra = self._multistart(sol, d, d_ref, leader_plan, kwargs)
+            self._duals[id(self.relaxed)] = sol.multipliers  # those of the plan kept
             elapsed += extra
         if self.mode == "hard" and r_k != NO_STABILITY_BOUND and sol.success:
             prev = self.plan

@@ -119,13 +119,14 @@ class FleetKnowledge:
 
         From its last broadcast prediction, shifted to sample k (the paper: during a short
         silence the last prediction is used); beyond its end the vehicle is assumed to hold its
-        last speed on a straight course. A vehicle in vehicle fault is stopped; nothing heard yet
-        means no motion is assumed.
+        last speed on a straight course. A vehicle executing ESCAPE moves as it last broadcast;
+        another in vehicle fault is stopped; nothing heard yet means no motion is assumed.
         """
         p = self.horizon
         escape = self.escaping.get(vehicle)
-        if escape is not None and escape.move is not None and k - escape.k <= 1:
-            # leaving the fleet: the movement it broadcast, then its speed on a straight course
+        if escape is not None and escape.move is not None and k - escape.k <= p:
+            # leaving the fleet (it is also in vehicle fault): the movement it broadcast, then
+            # its speed on a straight course
             out = np.tile(np.array(escape.move, dtype=float) * [1.0, 1.0, 0.0], (p, 1))
             if k == escape.k:
                 out[0] = escape.move

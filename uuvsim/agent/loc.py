@@ -145,6 +145,8 @@ class Localization:
         if not main_leader:
             return None
         self.nav_base = (k, estimate.poses.copy())
+        if estimate.drift is not None:  # a standby filter's drift must not replace the leader's
+            self.nav_drift = np.array(estimate.drift)
         return estimate
 
     def _run_filter(self, k: int, knowledge, pairs_desired: dict) -> Estimate:
@@ -166,15 +168,14 @@ class Localization:
             self.filter = AdaptiveEkf(start.ravel(), p0, self.settings)
             self.filter_k = max(k - 1, 0)
         meas = [m for m in knowledge.measurements if m.k == k - 1]
-        prior = copy.deepcopy(self.filter)
+        prior = self.filter  # at k = 0 the filter's state is the prior for k
         if k > 0:
             if self.filter_k < k - 1:
                 self._predict_measured(k, meas, knowledge)  # prior for k-1
             if self.drift is not None:
                 x_prior = self.filter.x.reshape(self.n, 3)
-                for m in meas:
-                    if m.gps is not None:
-                        self.drift.observe(k - 1, m.sender, x_prior[m.sender - 1, :2], m.gps)
+                fixes = {m.sender: (x_prior[m.sender - 1, :2], m.gps) for m in meas if m.gps}
+                self.drift.observe(k - 1, fixes)
             self.last_step = self.filter.update(self._measurements(meas))  # posterior for k-1
             self.filter_k = k - 1
             self.gps_fixes += sum(1 for m in meas if m.gps is not None)
@@ -203,8 +204,6 @@ class Localization:
         # Broadcast the prior for k as it is: each receiver carries it forward with the controls
         # the vehicles then broadcast (their applied ones), which beats predicting them here.
         drift = None if self.drift is None else tuple(float(c) for c in self.drift.per_sample)
-        if drift is not None:
-            self.nav_drift = np.array(drift)
         return Estimate(self.index, k, k, q, drift)
 
     def _drift_along(self, ekf: AdaptiveEkf) -> None:

@@ -206,10 +206,9 @@ class Agent:
         elif self._escaping():
             self.status = AgentStatus.ESCAPING
             emergency = True
-            setpoint, clear = self.escape.step(
+            setpoint, escape_clear = self.escape.step(
                 self._neighbours_xy(nav), self.formctrl.u_last, self._neighbours_ahead(k, nav)
             )
-            escape_clear = clear
         elif in_vehicle_fault:
             self.status = AgentStatus.VEHICLE_FAULT
             self.formctrl.forget_plan()
@@ -225,7 +224,8 @@ class Agent:
         applied = self.lowctrl.set_setpoint(setpoint, depth_target, emergency)
         self.formctrl.note_applied(applied)
         if self.status == AgentStatus.ESCAPING:
-            # what it really does (a glider's emergency ascent does not steer), for the others
+            # the move it really makes (a glider's emergency ascent does not steer), sent after
+            # LOWCTRL has said what that is
             move = tuple(float(x) for x in applied)
             messages.append(EscapeStatus(self.index, k, escape_clear, move))
         if self.loc is not None:

@@ -309,9 +309,12 @@ class AdaptiveEkf:
         return self.x, self.P
 
     def translate(self, offset) -> None:
-        """Move every estimated position by the same known ``(dx, dy)`` (a current's drift).
+        """Move every estimated position by the same known displacement (a current's drift).
 
-        Known exactly, it changes no covariance.
+        Parameters
+        ----------
+        offset : array_like, shape (2,)
+            ``(dx, dy)`` in formation units; known exactly, it changes no covariance.
         """
         dx, dy = np.asarray(offset, dtype=float)
         self._x[0::3] += dx

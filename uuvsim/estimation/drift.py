@@ -10,8 +10,8 @@ absolute translation is what the ranges cannot see).
 Examples
 --------
 >>> drift = SurfaceDrift(min_samples=5)
->>> drift.observe(0, 1, np.array([0.0, 0.0]), np.array([0.0, 0.0]))
->>> drift.observe(40, 1, np.array([10.0, 5.0]), np.array([12.0, 5.0]))
+>>> drift.fixed_at(0, [1, 2])
+>>> drift.observe(40, {1: ([10.0, 5.0], [12.0, 5.0]), 2: ([3.0, 1.0], [5.0, 1.0])})
 >>> drift.per_sample
 array([0.05, 0.  ])
 """
@@ -41,14 +41,28 @@ class SurfaceDrift:
         for vehicle in vehicles:
             self._last_fix[vehicle] = k
 
-    def observe(self, k: int, vehicle: int, predicted_xy, fix_xy) -> None:
-        """Take a GPS fix of ``vehicle`` at sample ``k`` and where the filter predicted it.
+    def observe(self, k: int, fixes: dict) -> None:
+        """Take the GPS fixes of sample ``k`` and where the filter predicted those vehicles.
 
-        The prediction already includes the drift estimated so far, so the miss, spread over
-        the samples since that vehicle's last fix, corrects the estimate.
+        Parameters
+        ----------
+        k : int
+            The sample of the fixes.
+        fixes : dict
+            ``vehicle -> (predicted_xy, fix_xy)``, formation units.
+
+        Notes
+        -----
+        The predictions already include the drift estimated so far, so each miss, spread over
+        the samples since that vehicle's last fix, is a correction of it. The current is one
+        for the fleet: the corrections of one sample are averaged, not added.
         """
-        last = self._last_fix.get(vehicle)
-        if last is not None and k - last >= self.min_samples:
-            miss = np.asarray(fix_xy, float) - np.asarray(predicted_xy, float)
-            self.per_sample = self.per_sample + miss / (k - last)
-        self._last_fix[vehicle] = k
+        corrections = []
+        for vehicle, (predicted_xy, fix_xy) in sorted(fixes.items()):
+            last = self._last_fix.get(vehicle)
+            if last is not None and k - last >= self.min_samples:
+                miss = np.asarray(fix_xy, float) - np.asarray(predicted_xy, float)
+                corrections.append(miss / (k - last))
+            self._last_fix[vehicle] = k
+        if corrections:
+            self.per_sample = self.per_sample + np.mean(corrections, axis=0)

@@ -45,7 +45,8 @@ def replay(
     start : ndarray (n, 3), optional
         Initial estimate (formation units); default the true initial poses.
     drift : SurfaceDrift, optional
-        Estimate the current from the GPS fixes, as LOC with ``current_from_fixes`` does.
+        Estimate the current from the GPS fixes, as LOC with ``current_from_fixes`` does. It is
+        changed in place: pass a new one for each replay.
     """
     L = float(ds.attrs["length_unit_m"])
     x = ds["x"].values / L
@@ -85,6 +86,7 @@ def replay(
             ekf.predict(step.ravel())
             along(ekf)
         pairs, ranges, gps_ids, gps = [], [], [], []
+        fixes = {}
         for i in range(n):
             if rng_all is not None:  # ranges to every vehicle heard, as LOC takes them
                 for j in np.flatnonzero(np.isfinite(rng_all[k, i])):
@@ -96,8 +98,9 @@ def replay(
             if np.isfinite(gx[k, i]):
                 gps_ids.append(i)
                 gps.append((gx[k, i], gy[k, i]))
-                if drift is not None:
-                    drift.observe(k, i + 1, ekf.x[3 * i : 3 * i + 2], gps[-1])
+                fixes[i + 1] = (ekf.x[3 * i : 3 * i + 2], gps[-1])
+        if drift is not None:
+            drift.observe(k, fixes)
         ok = np.isfinite(heading[k])
         ekf.update(
             Measurements(

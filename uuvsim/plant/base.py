@@ -51,7 +51,7 @@ class Plant(ABC):
 
     # -- water track: what each vehicle's own dead reckoning measures --------------------------
 
-    def water_velocity_xy(self) -> np.ndarray:
+    def velocity_through_water(self) -> np.ndarray:
         """Horizontal velocity of each vehicle through the water, world frame (n, 2) [m/s].
 
         What a DVL's water track or a glider's flight model gives; the ocean current is not in
@@ -60,24 +60,32 @@ class Plant(ABC):
         return np.zeros((self.n_vehicles, 2))
 
     def reset_water_track(self) -> None:
-        """Start integrating the movement through the water from the present poses."""
+        """Start integrating the movement through the water from the present poses.
+
+        The simulation calls it at every formation sample; :meth:`water_track` then gives the
+        movement since.
+        """
         self._track_heading = self.poses()[:, 2].copy()
         self._track_xy = np.zeros((self.n_vehicles, 2))
-        self._track_velocity = self.water_velocity_xy()
+        self._track_velocity = self.velocity_through_water()
 
     def _integrate_water_track(self, dt: float) -> None:
         """Add the movement through the water over the ``dt`` just advanced (trapezoid rule)."""
         if not hasattr(self, "_track_xy"):
             return
-        velocity = self.water_velocity_xy()
+        velocity = self.velocity_through_water()
         self._track_xy += 0.5 * (self._track_velocity + velocity) * dt
         self._track_velocity = velocity
 
     def water_track(self) -> np.ndarray:
-        """Movement through the water since :meth:`reset_water_track`, shape (n, 3).
+        """Movement through the water since :meth:`reset_water_track`.
 
-        Per vehicle ``(forward [m], lateral [m], heading change [rad])``, the displacement taken
-        in the vehicle's frame at the reset: the movement ``u`` of eq. (2) in metres.
+        Returns
+        -------
+        ndarray (n, 3)
+            Per vehicle ``(forward [m], lateral [m], heading change [rad])``, the displacement
+            taken in the vehicle's frame at the reset: the movement ``u`` of eq. (2) in metres.
+            NaN before the first reset.
         """
         n = self.n_vehicles
         if not hasattr(self, "_track_xy"):

@@ -66,6 +66,13 @@ class KinematicPlant(Plant):
         u, v = self.current.velocity(self._q[:, 0], self._q[:, 1], self._depth, self.time)
         return np.column_stack([u, v])
 
+    def velocity_through_water(self) -> np.ndarray:
+        """Horizontal velocity of each vehicle through the water, world frame (n, 2) [m/s]."""
+        th = self._q[:, 2]
+        c, s = np.cos(th), np.sin(th)
+        v, sw = self._cmd[:, 0], self._cmd[:, 1]
+        return np.column_stack([c * v - s * sw, s * v + c * sw])
+
     def advance(self, dt: float) -> None:
         """Eq. (2) with the held commands over ``dt`` seconds (heading taken at the start)."""
         th = self._q[:, 2]

@@ -287,7 +287,7 @@ class MujocoPlant(Plant):
         self.time = self.data.time
         self._integrate_water_track(dt)
 
-    def water_velocity_xy(self) -> np.ndarray:
+    def velocity_through_water(self) -> np.ndarray:
         """Horizontal velocity of each hull through the water, world frame (n, 2) [m/s]."""
         pos, _ = self._pose()
         vel = self.data.qvel[self._dadr[:, None] + np.arange(2)]
