@@ -54,13 +54,29 @@ def test_cfault_self_test_agrees_with_the_others():
     other = CommFaultDetector(own=1, horizon=5, delay=1)
     k_fail = 15
     for k in range(k_fail, 30):
-        a = silent.update(k, {1: k - 1}, [1, 2], own_modem_ok=False)
+        # its own broadcasts stopped reaching it when they stopped reaching the others
+        a = silent.update(k, {1: k - 1, 2: k_fail - 1}, [1, 2], own_modem_ok=False)
         b = other.update(k, {2: k_fail - 1, 1: k - 1}, [1, 2], own_modem_ok=True)
         assert a == b
         if a:
             assert k == k_fail + 7
             break
     assert silent.declared == other.declared == {2: k_fail}
+
+
+def test_a_modem_back_just_as_the_others_declare_it_still_agrees():
+    # the campaign's FTC disagreements: the modem works again at the very sample of the
+    # declaration; the vehicle must judge itself on the fleet's record, not on its self-test
+    silent = CommFaultDetector(own=2, horizon=5, delay=1)
+    other = CommFaultDetector(own=1, horizon=5, delay=1)
+    k_fail, k_declare = 15, 22
+    for k in range(k_fail, k_declare + 1):
+        modem_ok = k == k_declare
+        record = {1: k - 1, 2: k_fail - 1}
+        a = silent.update(k, record, [1, 2], own_modem_ok=modem_ok)
+        b = other.update(k, record, [1, 2], own_modem_ok=True)
+        assert a == b
+    assert a == [2] and silent.declared == other.declared
 
 
 def test_f1_is_tolerated_but_a_long_silence_reconfigures():

@@ -8,7 +8,8 @@ during up to p missing broadcasts its followers keep using its last prediction. 
 missing for the whole fleet: agents gossip the last sample they heard from everyone, and that news
 takes one more sample to arrive, so the count waits one sample for it (``CONFIRM_SAMPLES``); over
 a lossy channel a lost packet then does not pass for a silent vehicle. A vehicle whose own modem
-fails knows it at once and declares itself at the same sample as the others will.
+fails applies the same rule to itself, on the same record (its own broadcasts reach it as they
+reach the others), so it declares itself at the same sample as the others do.
 """
 
 from __future__ import annotations
@@ -50,10 +51,10 @@ class CommFaultDetector:
             self.own_failed_since = k
         new = []
         for j in others:
-            if j == self.own:
-                heard = (self.own_failed_since - 1) if self.own_failed_since is not None else k
-            else:
-                heard = last_heard.get(j, -1)
+            # the own vehicle too is judged on what the fleet heard from it (its own broadcasts
+            # reach it as they reach the others), not on its modem's self-test: a modem that comes
+            # back just as the others declare it silent must not leave it alone in disagreeing
+            heard = last_heard.get(j, -1)
             if self.silence(k, heard) > self.horizon + CONFIRM_SAMPLES:
                 if j not in self.declared:
                     self.declared[j] = heard + 1
