@@ -389,7 +389,7 @@ def _kkt_residuals(f, g, x, lam_g, lam_x, lbx, ubx, lbg, ubg):
 
 
 def _compiled(functions: list[ca.Function], name: str) -> dict[str, ca.Function] | None:
-    """``functions`` generated as C, compiled and loaded; None if no compiler is available."""
+    """``functions`` generated as C, compiled and loaded; None if that cannot be done here."""
     compiler = shutil.which(os.environ.get("CC", "gcc")) or shutil.which("cc")
     if compiler is None:
         log.warning("no C compiler found: %s runs uncompiled", name)
@@ -402,20 +402,35 @@ def _compiled(functions: list[ca.Function], name: str) -> dict[str, ca.Function]
         generator.generate(f"{tmp}{os.sep}")
         text = source.read_bytes()
         digest = hashlib.sha256(text + f"{FORMAT_VERSION}|{ca.__version__}".encode()).hexdigest()
-        folder = cache_dir()
-        library = folder / f"{name}_{digest[:20]}.so"
-        if not library.exists():
-            folder.mkdir(parents=True, exist_ok=True)
-            handle, partial_name = tempfile.mkstemp(prefix=f".{library.name}.", dir=folder)
-            os.close(handle)
-            partial = Path(partial_name)  # private to this compile, whoever else compiles
-            cmd = [compiler, "-O2", "-fPIC", "-shared", str(source), "-o", str(partial), "-lm"]
+        library = cache_dir() / f"{name}_{digest[:20]}.so"
+        for _ in range(2):  # a damaged cache entry is built again, once
+            if not library.exists() and not _compile(compiler, source, library, name):
+                return None
             try:
-                subprocess.run(cmd, check=True, capture_output=True)
-                os.replace(partial, library)  # atomic: others see all of it or nothing
-            except (OSError, subprocess.CalledProcessError) as err:
-                partial.unlink(missing_ok=True)
-                if not library.exists():
-                    log.warning("compiling %s failed (%s): it runs uncompiled", name, err)
-                    return None
-    return {F.name(): ca.external(F.name(), str(library)) for F in functions}
+                return {F.name(): ca.external(F.name(), str(library)) for F in functions}
+            except RuntimeError as err:
+                log.warning("cached %s does not load (%s): building it again", library, err)
+                library.unlink(missing_ok=True)
+    log.warning("%s does not load: it runs uncompiled", name)
+    return None
+
+
+def _compile(compiler: str, source: Path, library: Path, name: str) -> bool:
+    """Compile ``source`` into ``library``; False (with a warning) if that fails."""
+    partial = None
+    try:
+        library.parent.mkdir(parents=True, exist_ok=True)
+        handle, partial_name = tempfile.mkstemp(prefix=f".{library.name}.", dir=library.parent)
+        os.close(handle)
+        partial = Path(partial_name)  # private to this compile, whoever else compiles
+        cmd = [compiler, "-O2", "-fPIC", "-shared", str(source), "-o", str(partial), "-lm"]
+        subprocess.run(cmd, check=True, capture_output=True)
+        os.replace(partial, library)  # atomic: others see all of it or nothing
+    except (OSError, subprocess.CalledProcessError) as err:
+        if partial is not None:
+            partial.unlink(missing_ok=True)
+        if library.exists():  # another process got there first
+            return True
+        log.warning("compiling %s failed (%s): it runs uncompiled", name, err)
+        return False
+    return True

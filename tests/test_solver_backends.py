@@ -87,3 +87,24 @@ def test_compare_solvers_reports_the_issue_fields(problems):
     for key in ("median_ms", "p99_ms", "baseline_median_ms", "speedup", "max_cost_rel_diff"):
         assert key in out
     assert out["problems"] == 20
+
+
+def test_a_damaged_cache_entry_is_built_again(tmp_path, monkeypatch):
+    import casadi as ca
+
+    from controllers.compiled_sqp import CompiledSqp
+
+    monkeypatch.setenv("UUVSIM_CACHE", str(tmp_path))
+    x, p = ca.SX.sym("x", 2), ca.SX.sym("p")
+    nlp = {"x": x, "p": p, "f": (x[0] - p) ** 2 + x[1] ** 2, "g": x[0] + x[1]}
+
+    def solved():
+        sqp = CompiledSqp("cache_check", nlp, [-5, -5], [5, 5], [-1], [1])
+        return sqp.compiled, sqp.solve(np.zeros(2), np.array([0.5]))
+
+    compiled, first = solved()
+    libraries = list(tmp_path.glob("cache_check_*.so"))
+    assert compiled and len(libraries) == 1
+    libraries[0].write_bytes(b"not a shared library")
+    compiled, again = solved()
+    assert compiled and again.success and np.allclose(again.x, first.x)
