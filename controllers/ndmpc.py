@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 
 from controllers.compiled_sqp import CompiledSqp
+from uuvsim.kinematics import formation_step
 
 NO_NEIGHBOUR = 1.0e3  # formation units: where unused collision-constraint slots are parked
 NO_STABILITY_BOUND = 1.0e9  # r_k when the stability constraint does not apply this sample
@@ -107,18 +108,18 @@ class NdmpcSolution:
     multipliers: tuple[np.ndarray, np.ndarray] | None = None
 
 
+def nearest(neighbours: np.ndarray, m: int) -> np.ndarray:
+    """Indices of the ``m`` nearest of ``neighbours`` (rows starting x, y), nearest first.
+
+    The ones the collision constraint takes; ties keep their order.
+    """
+    xy = np.asarray(neighbours, float)[:, :2]
+    return np.argsort(np.einsum("ij,ij->i", xy, xy), kind="stable")[:m]
+
+
 def _rot(a):
     c, s = ca.cos(a), ca.sin(a)
     return c, s
-
-
-def _formation_step_np(d, u, ul):
-    """Eq. (3)-(4) in NumPy, as :func:`_formation_step` (cheaper than a CasADi call)."""
-    ct, st = np.cos(d[2]), np.sin(d[2])
-    ex = d[0] - u[0] + ct * ul[0] - st * ul[1]
-    ey = d[1] - u[1] + st * ul[0] + ct * ul[1]
-    cw, sw = np.cos(u[2]), np.sin(u[2])
-    return np.array([cw * ex + sw * ey, -sw * ex + cw * ey, d[2] - u[2] + ul[2]])
 
 
 def _formation_step(d, u, ul):
@@ -275,7 +276,7 @@ class NdmpcProblem:
         if self._has_slack:
             lbx, ubx = np.append(lbx, 0.0), np.append(ubx, np.inf)
         self._lbx, self._ubx = lbx, ubx
-        # Rollout of the prediction model, for r_k and for logs
+        # Rollout of the prediction model, which the SQP backend returns with its solution
         D = [d0]
         for h in range(p):
             D.append(_formation_step(D[-1], U[:, h], UL[:, h]))
@@ -297,11 +298,9 @@ class NdmpcProblem:
             self._solver = ca.nlpsol("ndmpc", "ipopt", nlp, opts)
         else:
             raise ValueError(f"unknown ND-MPC solver {s.solver!r}: expected 'ipopt' or 'sqp'")
-        self._predict = ca.Function("predict", [d0, U, UL], [ca.horzcat(*D)])
         # The smallest slacks that satisfy their constraints at a guess: starting the solver there
         # saves the SQP method iterations spent recovering from a needlessly infeasible start.
         self._slacks_at = ca.Function("slacks_at", [U, params], [ca.vertcat(*shortfall)])
-        self._disp_cost = ca.Function("disp_cost", [d0, d_ref], [disp_cost(d0)])
 
     def terminal_stage(self, plan, d, d_ref, leader_plan, prev_plan) -> float:
         """Left side of (20) for ``plan``'s last control (needs stability != 'off')."""
@@ -325,7 +324,7 @@ class NdmpcProblem:
         """Displacements d_k ... d_{k+p} under ``plan`` and ``leader_plan``, shape (p+1, 3)."""
         out = [np.asarray(d, float)]
         for h in range(self.p):
-            out.append(_formation_step_np(out[-1], plan[h], leader_plan[h]))
+            out.append(formation_step(out[-1], plan[h], leader_plan[h]))
         return np.array(out)
 
     def displacement_cost(self, d: np.ndarray, d_ref: np.ndarray) -> float:
@@ -428,8 +427,7 @@ class NdmpcProblem:
         trust = np.zeros(m)
         if neighbours is not None and len(neighbours) and m:
             neighbours = np.asarray(neighbours, float)
-            xy = neighbours[:, :2]
-            order = np.argsort(np.einsum("ij,ij->i", xy, xy), kind="stable")[:m]
+            order = nearest(neighbours, m)
             nb[: len(order)] = neighbours[order]
             if neighbour_plans is not None:
                 nbu[: len(order)] = np.asarray(neighbour_plans, float)[order]

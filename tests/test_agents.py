@@ -41,7 +41,7 @@ def test_cfault_declares_after_more_than_p_missing_broadcasts():
     declared_at = None
     for k in range(15, 30):
         last_heard[1] = k - 1
-        if det.update(k, last_heard, [1, 2], own_modem_ok=True):
+        if det.update(k, last_heard, [1, 2]):
             declared_at = k
             break
     # six missing broadcasts (15..20) > p = 5, confirmed by the gossip one sample later
@@ -55,8 +55,8 @@ def test_cfault_self_test_agrees_with_the_others():
     k_fail = 15
     for k in range(k_fail, 30):
         # its own broadcasts stopped reaching it when they stopped reaching the others
-        a = silent.update(k, {1: k - 1, 2: k_fail - 1}, [1, 2], own_modem_ok=False)
-        b = other.update(k, {2: k_fail - 1, 1: k - 1}, [1, 2], own_modem_ok=True)
+        a = silent.update(k, {1: k - 1, 2: k_fail - 1}, [1, 2])
+        b = other.update(k, {2: k_fail - 1, 1: k - 1}, [1, 2])
         assert a == b
         if a:
             assert k == k_fail + 7
@@ -71,10 +71,10 @@ def test_a_modem_back_just_as_the_others_declare_it_still_agrees():
     other = CommFaultDetector(own=1, horizon=5, delay=1)
     k_fail, k_declare = 15, 22
     for k in range(k_fail, k_declare + 1):
-        modem_ok = k == k_declare
+        # its modem works again at k_declare, but nothing it sends has been heard yet
         record = {1: k - 1, 2: k_fail - 1}
-        a = silent.update(k, record, [1, 2], own_modem_ok=modem_ok)
-        b = other.update(k, record, [1, 2], own_modem_ok=True)
+        a = silent.update(k, record, [1, 2])
+        b = other.update(k, record, [1, 2])
         assert a == b
     assert a == [2] and silent.declared == other.declared
 

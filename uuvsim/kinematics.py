@@ -51,5 +51,9 @@ def formation_step(d: np.ndarray, u_self: np.ndarray, u_leader: np.ndarray) -> n
     d_{k+1} = T(w^i) d_k - T(w^i) u^i_k + T(w^i) T^{-1}(theta^{ji}_k) u^j_k, where i is the follower
     (``u_self``), j its leader (``u_leader``) and d = d^{ji} the leader seen from the follower.
     """
-    t_w = rotation(u_self[2])
-    return t_w @ (np.asarray(d, float) - u_self + rotation(d[2]).T @ u_leader)
+    # written out rather than as matrix products: the ND-MPC calls it many times per sample
+    ct, st = np.cos(d[2]), np.sin(d[2])
+    ex = d[0] - u_self[0] + ct * u_leader[0] - st * u_leader[1]
+    ey = d[1] - u_self[1] + st * u_leader[0] + ct * u_leader[1]
+    cw, sw = np.cos(u_self[2]), np.sin(u_self[2])
+    return np.array([cw * ex + sw * ey, -sw * ex + cw * ey, d[2] - u_self[2] + u_leader[2]])

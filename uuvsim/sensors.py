@@ -124,12 +124,7 @@ class VehicleSensors:
         depth = max(float(depths[i] + c.depth_sigma_m * draws[1]), 0.0)
         rng_h = float("nan")
         if leader:
-            j = leader - 1
-            horizontal = float(np.hypot(*(poses[j, :2] - poses[i, :2]))) * L
-            dz = float(depths[j] - depths[i])
-            slant = np.hypot(horizontal, dz) + c.range_bias_m + c.range_sigma_m * draws[2]
-            # made horizontal with both depths (the leader's as it reported it)
-            rng_h = float(np.sqrt(max(slant**2 - dz**2, 0.0))) / L
+            rng_h = self._horizontal_range(i, leader - 1, poses, depths, draws[2])
             if drop[1] < c.range_dropout:
                 rng_h = float("nan")
         gps = None
@@ -157,7 +152,7 @@ class VehicleSensors:
         vehicle ranges to every vehicle it hears. Own noise stream: the other sensors draw as
         with ranges to the leader only.
         """
-        c, L = self.c, self.length_m
+        c = self.c
         n = len(poses)
         draws = self.range_rng.standard_normal(n)
         drop = self.range_rng.random(n)
@@ -171,11 +166,19 @@ class VehicleSensors:
                 continue
             if drop[j] < c.range_dropout:
                 continue
-            horizontal = float(np.hypot(*(poses[j, :2] - poses[i, :2]))) * L
-            dz = float(depths[j] - depths[i])
-            slant = np.hypot(horizontal, dz) + c.range_bias_m + c.range_sigma_m * draws[j]
-            out.append((j + 1, float(np.sqrt(max(slant**2 - dz**2, 0.0))) / L))
+            out.append((j + 1, self._horizontal_range(i, j, poses, depths, draws[j])))
         return tuple(out)
+
+    def _horizontal_range(self, i: int, j: int, poses, depths, draw: float) -> float:
+        """The slant range from i to j, ``draw`` sigmas of noise, made horizontal with the depths.
+
+        In formation units.
+        """
+        c, L = self.c, self.length_m
+        horizontal = float(np.hypot(*(poses[j, :2] - poses[i, :2]))) * L
+        dz = float(depths[j] - depths[i])
+        slant = np.hypot(horizontal, dz) + c.range_bias_m + c.range_sigma_m * draw
+        return float(np.sqrt(max(slant**2 - dz**2, 0.0))) / L
 
     def _dead_reckoning(self, water_track) -> tuple[float, float, float] | None:
         """The movement as the vehicle measures it: speed-through-water and AHRS noise."""

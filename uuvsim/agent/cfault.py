@@ -1,7 +1,7 @@
 """CFAULT: detection of communication faults (paper §4.3).
 
 Sample time: one formation sample. Input: the delivery record of LANCOM (last sample heard from
-each vehicle) and the self-test of the own modem. Output: vehicles declared in communication fault.
+each vehicle, this one included). Output: vehicles declared in communication fault.
 
 A vehicle is declared in communication fault when more than p of its broadcasts are missing;
 during up to p missing broadcasts its followers keep using its last prediction. "Missing" means
@@ -37,18 +37,16 @@ class CommFaultDetector:
     horizon: int
     delay: int
     declared: dict[int, int] = field(default_factory=dict)  # vehicle -> first silent sample
-    own_failed_since: int | None = None
 
     def silence(self, k: int, last_heard: int) -> int:
         """Broadcasts missing at sample k from a vehicle last heard at ``last_heard``."""
         return (k - self.delay) - last_heard
 
-    def update(self, k: int, last_heard: dict[int, int], others: list[int], own_modem_ok: bool):
-        """Declare new communication faults at sample ``k``; return the newly declared vehicles."""
-        if own_modem_ok:
-            self.own_failed_since = None
-        elif self.own_failed_since is None:
-            self.own_failed_since = k
+    def update(self, k: int, last_heard: dict[int, int], others: list[int]) -> list[int]:
+        """Declare new communication faults at sample ``k``; return the newly declared vehicles.
+
+        ``others`` are the vehicles to watch, this one included: it is judged like the rest.
+        """
         new = []
         for j in others:
             # the own vehicle too is judged on what the fleet heard from it (its own broadcasts

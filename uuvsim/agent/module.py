@@ -15,7 +15,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from controllers.ndmpc import NdmpcProblem, NdmpcSettings
+from controllers.ndmpc import NdmpcProblem, NdmpcSettings, nearest
 from uuvsim.agent.cfault import CommFaultDetector
 from uuvsim.agent.escape import EscapeManoeuvre
 from uuvsim.agent.formctrl import FormationController
@@ -312,7 +312,7 @@ class Agent:
     def _ftc(self, k: int) -> list[FtcEvent]:
         """FTC: reassign every vehicle whose fault has lasted p samples, in vehicle order."""
         active = [v for v in range(1, self.n + 1) if v not in self.dropped]
-        newly_silent = self.cfault.update(k, self.knowledge.last_heard, active, self.modem_ok)
+        newly_silent = self.cfault.update(k, self.knowledge.last_heard, active)
         due: list[tuple[int, str]] = [(j, "communication") for j in newly_silent]
         for j, view in self.knowledge.vehicle_faults.items():
             if not view.handled and k >= view.since + self.p:
@@ -371,13 +371,11 @@ class Agent:
             leader_plan = self.knowledge.predicted_controls(leader, k)
         others = sorted(relative)
         neighbours = np.array([relative[j] for j in others]).reshape(-1, 3)
-        # only the nearest enter the collision constraint (the ND-MPC picks them the same way):
-        # fetching the plans of those alone keeps a large fleet's cost per agent flat
-        nearest = np.argsort(
-            np.einsum("ij,ij->i", neighbours[:, :2], neighbours[:, :2]), kind="stable"
-        )[: self.formctrl.settings.neighbours]
-        others = [others[i] for i in nearest]
-        neighbours = neighbours[nearest]
+        # only the nearest enter the collision constraint: fetching the plans of those alone
+        # keeps a large fleet's cost per agent flat
+        kept = nearest(neighbours, self.formctrl.settings.neighbours)
+        others = [others[i] for i in kept]
+        neighbours = neighbours[kept]
         plans = np.array([self.knowledge.predicted_controls(j, k) for j in others])
         delay = self.config.lan_delay
         trust = np.array([self.knowledge.prediction_is_fresh(j, k, delay) for j in others], float)

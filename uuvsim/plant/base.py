@@ -27,6 +27,7 @@ class Plant(ABC):
     def __init__(self, names: list[str]):
         self.names = list(names)
         self.time = 0.0  # s, simulated
+        self._track_xy: np.ndarray | None = None  # water track since the last reset, world m
 
     @property
     def n_vehicles(self) -> int:
@@ -71,7 +72,7 @@ class Plant(ABC):
 
     def _integrate_water_track(self, dt: float) -> None:
         """Add the movement through the water over the ``dt`` just advanced (trapezoid rule)."""
-        if not hasattr(self, "_track_xy"):
+        if self._track_xy is None:
             return
         velocity = self.velocity_through_water()
         self._track_xy += 0.5 * (self._track_velocity + velocity) * dt
@@ -88,7 +89,7 @@ class Plant(ABC):
             NaN before the first reset.
         """
         n = self.n_vehicles
-        if not hasattr(self, "_track_xy"):
+        if self._track_xy is None:
             return np.full((n, 3), np.nan)
         c, s = np.cos(self._track_heading), np.sin(self._track_heading)
         dx, dy = self._track_xy.T

@@ -84,5 +84,5 @@ class KinematicPlant(Plant):
         self._q[:, 2] += w
         self._depth = np.maximum(self._depth + heave, 0.0)
         self.time += dt
-        if hasattr(self, "_track_xy"):  # exact: eq. (2) moves in a straight line per step
+        if self._track_xy is not None:  # exact: eq. (2) moves in a straight line per step
             self._track_xy += through_water
