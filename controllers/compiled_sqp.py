@@ -214,6 +214,16 @@ class CompiledSqp:
         }
         self._rescue = ca.nlpsol(f"{name}_rescue", "ipopt", nlp, rescue)
 
+    def _run_sqp(self) -> tuple[bool, bool, tuple[float, float, float]]:
+        """Run the SQP method on the bound inputs; (passes the KKT check, error flag, residuals)."""
+        with _quiet_stdout:
+            self._sqp_eval()
+        failed = self._sqp_buffer.ret() != 0
+        self._check_eval()
+        pr, du, co = (float(v[0]) for v in self._check_out[2:5])
+        optimal = pr <= ACCEPT_PRIMAL and du <= ACCEPT_DUAL and co <= ACCEPT_COMPLEMENTARITY
+        return optimal and not failed, failed, (pr, du, co)
+
     def solve(
         self,
         x0: np.ndarray,
@@ -236,19 +246,24 @@ class CompiledSqp:
         Returns
         -------
         SolveOutcome
-            The SQP method's result if it passes the KKT check, else the IPOPT rescue's.
+            The SQP method's result if it passes the KKT check (at once, or after a second run
+            from where the first stopped), else the IPOPT rescue's.
         """
         self._in["x0"][:] = np.asarray(x0, float)[self._free]
         self._in["p"][:] = p
         self._in["lam_x0"][:] = 0.0 if lam_x0 is None else np.asarray(lam_x0)[self._free]
         self._in["lam_g0"][:] = 0.0 if lam_g0 is None else np.asarray(lam_g0)[self._kept]
-        with _quiet_stdout:
-            self._sqp_eval()
-        failed = self._sqp_buffer.ret() != 0
-        self._check_eval()
-        x, f, pr, du, co = (self._check_out[0].copy(), *(float(v[0]) for v in self._check_out[1:5]))
-        optimal = pr <= ACCEPT_PRIMAL and du <= ACCEPT_DUAL and co <= ACCEPT_COMPLEMENTARITY
-        if optimal and not failed:
+        optimal, failed, (pr, du, co) = self._run_sqp()
+        if not optimal:
+            # Polish: start again from where the method stopped, with no multipliers. A stall of
+            # the line search, or multipliers gone astray, usually end in a few iterations here,
+            # about a tenth of what the IPOPT rescue costs.
+            self._in["x0"][:] = self._res["x"]
+            self._in["lam_x0"][:] = 0.0
+            self._in["lam_g0"][:] = 0.0
+            optimal, failed, (pr, du, co) = self._run_sqp()
+        x, f = self._check_out[0].copy(), float(self._check_out[1][0])
+        if optimal:
             extras = [
                 a.reshape(shape, order="F").copy()
                 for a, shape in zip(self._check_out[5:], self._extra_shapes, strict=True)
@@ -380,8 +395,12 @@ def _kkt_residuals(f, g, x, lam_g, lam_x, lbx, ubx, lbg, ubg):
             continue
         lo_b, hi_b = _finite_bounds(lo, hi)
         viol = ca.fmax(ca.fmax(lo_b - val, val - hi_b), 0)
-        # a positive multiplier belongs to the upper bound, a negative one to the lower bound
-        comp = ca.fmax(lam, 0) * (hi_b - val) + ca.fmax(-lam, 0) * (val - lo_b)
+        # A positive multiplier belongs to the upper bound, a negative one to the lower bound;
+        # against an infinite bound its size itself is the error (times a stand-in for infinity,
+        # a wrong-signed 1e-20 would reject an optimal point).
+        gap_hi = ca.if_else(ca.DM(np.isfinite(hi).astype(float)), hi_b - val, 1.0)
+        gap_lo = ca.if_else(ca.DM(np.isfinite(lo).astype(float)), val - lo_b, 1.0)
+        comp = ca.fmax(lam, 0) * gap_hi + ca.fmax(-lam, 0) * gap_lo
         parts.append((ca.mmax(viol), ca.mmax(ca.fabs(comp))))
     pr = ca.mmax(ca.vertcat(*[a for a, _ in parts])) if parts else ca.SX(0)
     co = ca.mmax(ca.vertcat(*[b for _, b in parts])) if parts else ca.SX(0)

@@ -53,14 +53,11 @@ from typing import Literal
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from controllers import lowctrl_core as core
 from uuvsim.errors import UserError
-from uuvsim.glide import PitchController
+from uuvsim.plant.mujoco_kernels import FLIGHT_FIELDS
 
 GAINS_DIR = Path(__file__).resolve().parent / "gains"  # committed default gains, per vehicle
-SURFACE_DEPTH = 0.5  # m, shallower than this the glider is at the surface (antenna out)
-MIN_SPEED = 0.05  # m/s, below this the speed schedule and the rudder feed-forward saturate
-CURRENT_TAU = 60.0  # s, time constant of the low-pass current estimate
-INFLECT_TOL_CC = 20.0  # cc, the pump is "reversing" until this close to its command
 
 
 class _Strict(BaseModel):
@@ -160,11 +157,6 @@ def save_gains(gains: Gains, path: str | Path) -> Path:
     return path
 
 
-def _wrap(angle: float) -> float:
-    """Angle in (-pi, pi]."""
-    return float(np.angle(np.exp(1j * angle)))
-
-
 class GliderLowLevelController:
     """LOWCTRL of one MuJoCo glider (see the module docstring for the design).
 
@@ -218,24 +210,45 @@ class GliderLowLevelController:
         self.track = track
         self.fault = None
         self._lo, self._hi, self._rate = plant.actuator_limits(index)
-        p = self.gains.pitch
-        self._pitch = PitchController(kp=p.kp, ki=p.ki, kd=p.kd, travel=float(self._hi[1]))
+        self._gains = self._gains_record()
         s = plant.vehicle_state(index)
-        self._cmd = np.array([s.rudder, s.battery, s.pump_cc])
-        self._current = np.array(s.current, float)  # m/s, starts at the first reading
-        self.mode = "dive" if s.depth < lower else "climb"
-        self._band = self.depth_band
+        self._state = np.zeros(1, core.STATE)
+        self._flight = np.empty(len(FLIGHT_FIELDS))
+        self._out = np.empty(3)
+        st = self._state[0]
+        st["cmd_rudder"], st["cmd_battery"], st["cmd_pump"] = s.rudder, s.battery, s.pump_cc
+        st["current_x"], st["current_y"] = s.current  # m/s, starts at the first reading
+        st["mode"] = core.DIVE if s.depth < lower else core.CLIMB
+        st["band_upper"], st["band_lower"] = self.depth_band
+        st["v_filtered"] = st["pitch_last"] = np.nan
+        st["ref0"] = s.heading  # hold the present heading (ref_turn, ref_span = 0)
+        st["speed_ref"] = self._speed_limits()[0]
         self._emergency = False
-        self._heading_i = 0.0  # rad s, heading-error integral
-        self._speed_i = 0.0  # m, speed-error integral
-        self._v_filtered: float | None = None  # m/s, pre-filtered speed reference
-        # Reference: heading ramps from _ref0 by _ref_turn over _ref_span seconds.
-        self._ref0 = s.heading
-        self._ref_turn = 0.0
-        self._ref_span = 0.0
-        self._ref_t = 0.0
-        self.speed_ref = self._speed_limits()[0]  # m/s, horizontal (ground along track if course)
-        self._course_ref = s.heading
+        # Load (or on a new machine compile) the compiled tick now, during set-up.
+        core.tick(self._state.copy(), self._gains, plant.flight_data(index), self.dt, self._out)
+
+    def _gains_record(self) -> np.ndarray:
+        """Gains and limits as the compiled tick reads them."""
+        g, rec = self.gains, np.zeros(1, core.GAINS)
+        r = rec[0]
+        h, sp, p = g.heading, g.speed, g.pitch
+        r["h_kp"], r["h_ki"], r["h_kd"], r["turn_gain"] = h.kp, h.ki, h.kd, h.turn_gain
+        r["design_speed"], r["schedule_min"], r["schedule_max"] = (
+            h.design_speed, h.schedule_min, h.schedule_max
+        )  # fmt: skip
+        r["s_kp"], r["s_ki"], r["reference_tau"] = sp.kp, sp.ki, sp.reference_tau
+        r["k_horizontal"], r["min_pump"], r["max_pump"] = (
+            sp.k_horizontal, sp.min_pump_cc, sp.max_pump_cc
+        )  # fmt: skip
+        r["v_lo"], r["v_hi"] = self._speed_limits()
+        r["p_kp"], r["p_ki"], r["p_kd"] = p.kp, p.ki, p.kd
+        r["glide_pitch"] = np.radians(p.glide_pitch_deg)
+        for j, name in enumerate(("rudder", "battery", "pump")):
+            r[f"lo_{name}"], r[f"hi_{name}"], r[f"rate_{name}"] = (
+                self._lo[j], self._hi[j], self._rate[j]
+            )  # fmt: skip
+        r["course"] = int(self.track == "course")
+        return rec
 
     # -- interface with the mission loop -----------------------------------------------------
 
@@ -276,7 +289,7 @@ class GliderLowLevelController:
             if emergency:
                 self.plant.drop_weight(self.index)
             return np.zeros(3)
-        if self._band[1] <= 0 and self.mode == "surfaced":
+        if self._state[0]["band_lower"] <= 0 and self.mode == "surfaced":
             # Floating for SURFACE: no glide and no flow over the rudder, so the glider does not
             # move through the water whatever FORMCTRL asked; it only drifts with the current.
             return np.zeros(3)
@@ -297,56 +310,59 @@ class GliderLowLevelController:
         """
         s = self.plant.vehicle_state(self.index)
         start = s.heading if self.track == "heading" else self._course(s)
-        self._ref0 = start
-        self._ref_turn = _wrap(heading - start)
-        self._ref_span = max(float(duration), 0.0)
-        self._ref_t = 0.0
-        self.speed_ref = float(speed)
+        st = self._state[0]
+        st["ref0"] = start
+        st["ref_turn"] = core.wrap(heading - start)
+        st["ref_span"] = max(float(duration), 0.0)
+        st["ref_t"] = 0.0
+        st["speed_ref"] = float(speed)
 
     def tick(self, dt: float | None = None) -> np.ndarray:
         """One LOWCTRL sample: read the vehicle, return its command (rudder rad, battery m, cc)."""
         dt = self.dt if dt is None else float(dt)
-        s = self.plant.vehicle_state(self.index)
+        f = self.plant.flight_data(self.index, self._flight)
         if self.fault is not None:
             # Failed: nothing is commanded (the actuators are frozen); forget the integrals so
             # that a recovery starts bumpless from the state the vehicle is in then.
-            self._heading_i = self._speed_i = 0.0
-            self._pitch = PitchController(**self._pitch_args())
-            self._cmd = np.array([s.rudder, s.battery, s.pump_cc])
-            self.mode = "dive" if s.pitch < 0 else "climb"
-            return self._cmd.copy()
-        alpha = min(dt / CURRENT_TAU, 1.0)
-        self._current += alpha * (np.asarray(s.current) - self._current)
-        self._update_mode(s)
-        rudder = self._rudder(s, dt)
-        battery, pump = self._vertical(s, dt)
-        target = np.array([rudder, battery, pump])
-        # The model's travel and rate limits, as the plant applies them.
-        step = np.clip(target - self._cmd, -self._rate * dt, self._rate * dt)
-        self._cmd = np.clip(self._cmd + step, self._lo, self._hi)
-        self._ref_t += dt
-        return self._cmd.copy()
+            st = self._state[0]
+            st["heading_i"] = st["speed_i"] = st["pitch_integral"] = 0.0
+            st["pitch_last"] = np.nan
+            st["cmd_rudder"], st["cmd_battery"], st["cmd_pump"] = (
+                f[core.RUDDER], f[core.BATTERY], f[core.PUMP_CC]
+            )  # fmt: skip
+            st["mode"] = core.DIVE if f[core.PITCH] < 0 else core.CLIMB
+            return self._command()
+        core.tick(self._state, self._gains, f, dt, self._out)
+        return self._out.copy()
 
     # -- read-outs ---------------------------------------------------------------------------
 
     @property
+    def mode(self) -> str:
+        """``"dive"``, ``"climb"``, ``"surface"`` (climbing to it) or ``"surfaced"``."""
+        return core.MODES[int(self._state[0]["mode"])]
+
+    @property
+    def speed_ref(self) -> float:
+        """Horizontal speed reference [m/s] (over ground along the track if ``course``)."""
+        return float(self._state[0]["speed_ref"])
+
+    @property
     def heading_ref(self) -> float:
         """The heading (or course) reference now [rad]."""
-        if self._ref_span <= 0:
-            return _wrap(self._ref0 + self._ref_turn)
-        frac = min(self._ref_t / self._ref_span, 1.0)
-        return _wrap(self._ref0 + self._ref_turn * frac)
+        return float(core.heading_ref(self._state[0]))
 
     @property
     def current_estimate(self) -> np.ndarray:
         """The vehicle's low-pass estimate of the current (east, north) [m/s]."""
-        return self._current.copy()
+        st = self._state[0]
+        return np.array([st["current_x"], st["current_y"]])
 
-    # -- the loops ---------------------------------------------------------------------------
+    # -- helpers -----------------------------------------------------------------------------
 
-    def _pitch_args(self) -> dict:
-        p = self.gains.pitch
-        return {"kp": p.kp, "ki": p.ki, "kd": p.kd, "travel": float(self._hi[1])}
+    def _command(self) -> np.ndarray:
+        st = self._state[0]
+        return np.array([st["cmd_rudder"], st["cmd_battery"], st["cmd_pump"]])
 
     def _speed_limits(self) -> tuple[float, float]:
         sg = self.gains.speed
@@ -355,122 +371,24 @@ class GliderLowLevelController:
     @staticmethod
     def _course(s) -> float:
         vx, vy = s.velocity_ground[:2]
-        if np.hypot(vx, vy) < MIN_SPEED:
+        if np.hypot(vx, vy) < core.MIN_SPEED:
             return s.heading
         return float(np.arctan2(vy, vx))
-
-    def _ref_rate(self) -> float:
-        if self._ref_span <= 0 or self._ref_t >= self._ref_span:
-            return 0.0
-        return self._ref_turn / self._ref_span
-
-    def _water_reference(self, s) -> tuple[float, float, float]:
-        """(heading, horizontal speed through water, turn rate) that fly the reference."""
-        rate = self._ref_rate()
-        if self.track == "heading":
-            return self.heading_ref, self.speed_ref, rate
-        # Course over ground: fly through the water the ground velocity minus the current.
-        chi = self.heading_ref
-        want = self.speed_ref * np.array([np.cos(chi), np.sin(chi)]) - self._current
-        v_lo, v_hi = self._speed_limits()
-        speed = float(np.clip(np.hypot(*want), v_lo, v_hi))
-        return float(np.arctan2(want[1], want[0])), speed, rate
 
     def _set_depth_target(self, target) -> None:
         upper, lower = self.depth_band
         if target is None:
-            self._band = self.depth_band
+            band = self.depth_band
         elif np.ndim(target) == 1:
-            self._band = (float(target[0]), float(target[1]))
+            band = (float(target[0]), float(target[1]))
         elif float(target) <= 0:
-            self._band = (0.0, 0.0)
+            band = (0.0, 0.0)
         elif upper <= float(target) <= lower:
-            self._band = self.depth_band  # the cruise depth lies in the band: fly the band
+            band = self.depth_band  # the cruise depth lies in the band: fly the band
         else:
             half = 0.5 * (lower - upper)
-            top = max(float(target) - half, 2 * SURFACE_DEPTH)
-            self._band = (top, top + 2 * half)
+            top = max(float(target) - half, 2 * core.SURFACE_DEPTH)
+            band = (top, top + 2 * half)
         if self._emergency:
-            self._band = (0.0, 0.0)
-
-    def _update_mode(self, s) -> None:
-        upper, lower = self._band
-        if lower <= 0:  # surface
-            if self.mode in ("dive", "climb"):
-                self.mode = "surface"
-            if self.mode == "surface" and s.depth < SURFACE_DEPTH:
-                self.mode = "surfaced"
-            return
-        if self.mode in ("surface", "surfaced"):
-            self.mode = "dive"
-        # Inflect early by the depth covered while the pump reverses (half the reversal time
-        # at the present vertical speed), so that the band is kept rather than overshot.
-        reversal = 2 * abs(s.pump_cc) / self._rate[2]
-        lead = 0.5 * reversal * abs(s.velocity_water[2])
-        if self.mode == "dive" and s.depth >= lower - lead:
-            self.mode = "climb"
-        elif self.mode == "climb" and s.depth <= upper + lead:
-            self.mode = "dive"
-
-    def _schedule(self, speed: float) -> float:
-        hg = self.gains.heading
-        factor = hg.design_speed / max(speed, MIN_SPEED)
-        return float(np.clip(factor, hg.schedule_min, hg.schedule_max))
-
-    def _rudder(self, s, dt: float) -> float:
-        hg = self.gains.heading
-        if self.mode == "surfaced":
-            self._heading_i = 0.0
-            return 0.0  # no flow over the rudder worth steering with
-        psi_ref, _, rate = self._water_reference(s)
-        error = _wrap(psi_ref - s.heading)
-        k = self._schedule(s.speed_through_water)
-        # Feed-forward: the rudder of a steady turn at the reference rate (yaw rate per rudder
-        # grows with speed, so the design-speed gain is scaled).
-        turn_gain = hg.turn_gain * max(s.speed_through_water, MIN_SPEED) / hg.design_speed
-        ff = rate / turn_gain
-        raw = ff + k * (hg.kp * error + hg.ki * self._heading_i + hg.kd * (rate - s.yaw_rate))
-        out = float(np.clip(raw, self._lo[0], self._hi[0]))
-        # The integral acts on what is tracked: the heading, or the course over ground (so a
-        # wrong current estimate or speed still leaves no steady course error).
-        if self.track == "course":
-            error = _wrap(self.heading_ref - self._course(s))
-        # Anti-windup: integrate only while the rudder is free or the error unwinds it.
-        if out == raw or np.sign(error) != np.sign(raw):
-            self._heading_i += error * dt
-        return out
-
-    def _vertical(self, s, dt: float) -> tuple[float, float]:
-        sg = self.gains.speed
-        pitch_mag = np.radians(self.gains.pitch.glide_pitch_deg)
-        if self.mode == "surfaced":
-            self._speed_i = 0.0
-            return 0.0, float(self._hi[2])  # float: full buoyancy, battery centred
-        _, v_want, _ = self._water_reference(s)
-        # Pre-filter the reference: a pump step alone overshoots in speed (the bladder at the
-        # nose also pitches the glider), the designed filter keeps the step within bounds.
-        a = dt / (sg.reference_tau + dt)
-        self._v_filtered = (
-            v_want
-            if self._v_filtered is None
-            else (self._v_filtered + a * (v_want - self._v_filtered))
-        )
-        v_ref = self._v_filtered
-        sign = 1.0 if self.mode in ("climb", "surface") else -1.0
-        if self.mode == "surface":
-            magnitude = float(self._hi[2])
-        else:
-            v_h = float(np.hypot(*s.velocity_water[:2]))
-            error = v_ref - v_h
-            ff = (v_ref / sg.k_horizontal) ** 2
-            raw = ff + sg.kp * error + sg.ki * self._speed_i
-            magnitude = float(np.clip(raw, sg.min_pump_cc, min(sg.max_pump_cc, self._hi[2])))
-            # While the pump reverses (an inflection) the horizontal speed collapses whatever
-            # the pump does: integrating that error would wind up.
-            reversing = sign * s.pump_cc < sg.min_pump_cc - INFLECT_TOL_CC
-            pitch_off = abs(s.pitch - sign * pitch_mag) > np.radians(5.0)
-            unwinding = magnitude == raw or np.sign(error) != np.sign(raw)
-            if not (reversing or pitch_off) and unwinding:
-                self._speed_i += error * dt
-        battery = self._pitch(sign * pitch_mag, s.pitch, dt)
-        return battery, sign * magnitude
+            band = (0.0, 0.0)
+        self._state[0]["band_upper"], self._state[0]["band_lower"] = band

@@ -373,6 +373,24 @@ class NdmpcProblem:
             )
         return r
 
+    def _first_move_clearance(self, nb: np.ndarray, u_last: np.ndarray):
+        """Squared distances (22) asks the first move to keep, and whether it can keep each one.
+
+        The safety distance, or for a neighbour already closer its present distance (the move
+        may not bring it closer). A vehicle that cannot stop cannot keep a neighbour dead ahead
+        at its present distance: the problem is infeasible then, which the corner of the
+        admissible (v, s) box farthest from the neighbour shows without a solve. (Neighbours
+        are judged one at a time: the check finds most infeasible problems, not all.)
+        """
+        s = self.settings
+        now = np.sum(nb[:, :2] ** 2, axis=1)
+        clearance = np.minimum(s.safety_distance**2, now * (1.0 - 1e-9) ** 2)
+        lo = np.maximum(s.lower, u_last - s.max_increment)[:2]
+        hi = np.minimum(s.upper, u_last + s.max_increment)[:2]
+        far = np.where(np.abs(nb[:, :2] - lo) >= np.abs(nb[:, :2] - hi), lo, hi)
+        best = np.sum((nb[:, :2] - far) ** 2, axis=1)
+        return clearance, bool(np.all(best >= clearance))
+
     def solve(
         self,
         d: np.ndarray,
@@ -433,8 +451,7 @@ class NdmpcProblem:
                 nbu[: len(order)] = np.asarray(neighbour_plans, float)[order]
             given = np.ones(len(neighbours)) if neighbour_trust is None else neighbour_trust
             trust[: len(order)] = np.asarray(given, float)[order]
-        safety = self.settings.safety_distance
-        first_move = np.minimum(safety, np.hypot(nb[:, 0], nb[:, 1]) * (1.0 - 1e-9)) ** 2
+        first_move, feasible = self._first_move_clearance(nb, u_last)
         params = np.concatenate(
             [
                 d,
@@ -452,6 +469,17 @@ class NdmpcProblem:
         if warm_start is None:
             warm_start = np.vstack([prev_plan[1:], prev_plan[-1:]])
         x0 = np.clip(warm_start.ravel(), self._lbx[: 3 * p], self._ubx[: 3 * p])
+        if not feasible:  # (22) cannot hold: a failed solve, found without a solver's effort
+            plan = x0.reshape(p, 3)
+            return NdmpcSolution(
+                plan=plan,
+                prediction=self.predict(d, plan, leader_plan),
+                cost=np.inf,
+                success=False,
+                status="infeasible: no admissible first move keeps (22) for a neighbour",
+                stability_violation=0.0,
+                solve_ms=0.0,
+            )
         slacks = np.asarray(self._slacks_at(x0.reshape(p, 3).T, params)).ravel()
         x0 = np.append(x0, np.clip(slacks, self._lbx[3 * p :], self._ubx[3 * p :]))
         t0 = time.perf_counter()

@@ -76,3 +76,22 @@ def test_stability_bound_is_the_stage_cost_when_predictions_came_true(settings):
     second = hard.solve(d1, d_ref, leader, prev_plan=first.plan, u_last=u0, r_k=r)
     assert second.success
     assert hard.terminal_stage(second.plan, d1, d_ref, leader, first.plan) <= r + 1e-6
+
+
+def test_a_first_move_that_cannot_keep_22_is_reported_infeasible_without_a_solve(settings):
+    # v_min > 0: every admissible first move brings a neighbour dead ahead closer, so (22) cannot
+    # hold. That is known from the bounds alone; the solve says so at once instead of spending
+    # an IPOPT rescue to find it out. A neighbour abeam leaves it feasible.
+    import dataclasses
+
+    moving = dataclasses.replace(settings, v_min=0.1)
+    mpc = NdmpcProblem(moving)
+    args = (np.array([3.0, 0.0, 0.0]), np.zeros(3), np.tile([0.3, 0.0, 0.0], (5, 1)))
+    ahead, abeam = np.array([[0.7, 0.0, 0.0]]), np.array([[0.0, 0.7, 0.0]])
+    assert np.hypot(*ahead[0, :2]) < moving.safety_distance
+    blocked = mpc.solve(*args, u_last=np.array([0.2, 0, 0]), neighbours=ahead)
+    assert not blocked.success and blocked.status.startswith("infeasible")
+    assert blocked.solve_ms == 0.0
+    free = mpc.solve(*args, u_last=np.array([0.2, 0, 0]), neighbours=abeam)
+    assert free.success, free.status
+    assert np.hypot(*(abeam[0, :2] - free.plan[0, :2])) >= 0.7 - 1e-6

@@ -137,3 +137,47 @@ def test_sensors_read_truth():
     assert plant.sensor(0, "pressure_pos")[2] == pytest.approx(-25.05, abs=0.01)
     assert plant.sensor(0, "altimeter")[0] == pytest.approx(100 - 25 - 0.09, abs=0.05)
     assert plant.vehicle_state(0).altitude == pytest.approx(75.0, abs=0.01)
+
+
+def test_flight_data_agrees_with_the_vehicle_state():
+    from uuvsim.currents import CurrentField
+    from uuvsim.plant.mujoco_kernels import FLIGHT_FIELDS
+
+    current = CurrentField.from_config({"kind": "uniform", "u": 0.1, "v": -0.05})
+    plant = MujocoPlant([("g", "slocum", 1.0, 2.0, 0.4, 20.0)], current, timestep=0.05)
+    plant.set_command(0, [0.1, 0.01, -200.0])  # dive (battery forward), turning to port
+    plant.advance(60.0)
+    s, f = plant.vehicle_state(0), dict(zip(FLIGHT_FIELDS, plant.flight_data(0), strict=True))
+    expected = {
+        "depth": s.depth, "pitch": s.pitch, "heading": s.heading, "yaw_rate": s.yaw_rate,
+        "speed_through_water": s.speed_through_water, "water_x": s.velocity_water[0],
+        "water_y": s.velocity_water[1], "water_z": s.velocity_water[2],
+        "ground_x": s.velocity_ground[0], "ground_y": s.velocity_ground[1],
+        "current_x": s.current[0], "current_y": s.current[1], "rudder": s.rudder,
+        "battery": s.battery, "pump_cc": s.pump_cc,
+    }  # fmt: skip
+    assert s.speed_through_water > 0.1 and abs(s.pitch) > 0.1  # a real glide, not a rest state
+    for name, value in expected.items():
+        assert f[name] == pytest.approx(value, abs=1e-12), name
+
+
+def test_current_held_over_half_a_second_is_the_current_of_every_step(monkeypatch):
+    # The plant reads the current at each vehicle once per CURRENT_HOLD_S; in a strongly sheared
+    # current a dive through it must come out as if the current were read at every step.
+    import uuvsim.plant.mujoco as plant_module
+    from uuvsim.currents import CurrentField
+
+    shear = {"kind": "profile", "depth": [0.0, 100.0], "u": [0.0, 0.5], "v": [0.3, -0.3]}
+
+    def dive(hold):
+        monkeypatch.setattr(plant_module, "CURRENT_HOLD_S", hold)
+        plant = MujocoPlant(
+            [("g", "slocum", 0.0, 0.0, 0.0, 10.0)], CurrentField.from_config(shear), timestep=0.05
+        )
+        plant.set_command(0, [0.1, 0.01, -300.0])
+        plant.advance(300.0)
+        return plant.vehicle_state(0).position
+
+    held, every_step = dive(0.5), dive(0.05)
+    assert every_step[2] < -40.0  # it dived through 40 m of shear (0.2 m/s of it)
+    assert np.linalg.norm(held - every_step) < 0.01  # metres, after 5 minutes (0.8 mm seen)

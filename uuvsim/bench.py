@@ -14,6 +14,7 @@ Every figure is a median of repeats: the machine is shared and noisy.
 from __future__ import annotations
 
 import contextlib
+import copy
 import dataclasses
 import time
 from dataclasses import dataclass, field
@@ -52,7 +53,7 @@ class BenchConfig:
     scaling_samples: int = 40
     scaling_pattern: str = "wedge"
     mujoco_scenario: str = "paper_sect5_mujoco"
-    mujoco_samples: int = 6
+    mujoco_samples: int | None = None  # None: the whole mission, faults and surfacing included
     overrides: list[str] = field(default_factory=list)
 
 
@@ -212,9 +213,12 @@ def bench_mujoco(config: BenchConfig) -> tuple[dict | None, str]:
     """(c): raw ``mj_step`` rate of the fleet model against the full stack.
 
     The full stack is a run of the MuJoCo scenario (hydrodynamics, LOWCTRL, sensors, LOC, the
-    ND-MPC, the LAN) for ``mujoco_samples`` samples; its rate is physics steps per wall second,
-    set-up excluded. The raw rate is ``mj_step`` alone on a copy of the same compiled model, from
-    the same initial state, for as many steps. Returns ``(None, reason)`` if MuJoCo cannot run.
+    ND-MPC, the LAN), the whole mission unless ``mujoco_samples`` says otherwise; its rate is
+    physics steps per wall second, set-up excluded. The raw rate is ``mj_step`` alone, called
+    from C (``nstep``) as the full stack calls it, on a copy of the same compiled model from the
+    same initial state, with gravity off: without buoyancy the gliders would otherwise sink to
+    the seabed and its contacts, which the mission never has, would slow the raw steps.
+    Returns ``(None, reason)`` if MuJoCo cannot run.
     """
     try:
         import mujoco
@@ -222,22 +226,24 @@ def bench_mujoco(config: BenchConfig) -> tuple[dict | None, str]:
         from uuvsim.simulation import Simulation
     except ImportError as err:
         return None, f"MuJoCo is not available: {err}"
+    extra = [] if config.mujoco_samples is None else [f"mission.samples={config.mujoco_samples}"]
     scenario = _scenario(
-        dataclasses.replace(config, scenario=config.mujoco_scenario, paper_samples=None),
-        [f"mission.samples={config.mujoco_samples}"],
+        dataclasses.replace(config, scenario=config.mujoco_scenario, paper_samples=None), extra
     )
     sim = Simulation(scenario)
     plant = sim.plant
-    data = mujoco.MjData(plant.model)
-    data.qpos[:], data.qvel[:] = plant.data.qpos, plant.data.qvel
+    qpos, qvel = plant.data.qpos.copy(), plant.data.qvel.copy()
     t0 = time.perf_counter()
     sim.run()
     full_wall = time.perf_counter() - t0
     steps = int(round(plant.data.time / plant.model.opt.timestep))
-    mujoco.mj_forward(plant.model, data)
+    model = copy.copy(plant.model)
+    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_GRAVITY
+    data = mujoco.MjData(model)
+    data.qpos[:], data.qvel[:] = qpos, qvel
+    mujoco.mj_forward(model, data)
     t0 = time.perf_counter()
-    for _ in range(steps):
-        mujoco.mj_step(plant.model, data)
+    mujoco.mj_step(model, data, nstep=steps)
     raw_wall = time.perf_counter() - t0
     raw, full = steps / raw_wall, steps / full_wall
     return {
@@ -245,6 +251,7 @@ def bench_mujoco(config: BenchConfig) -> tuple[dict | None, str]:
         "full_steps_per_s": full,
         "ratio": full / raw,
         "steps": steps,
+        "raw_contacts": int(data.ncon),
         "vehicles": len(plant.names),
         "scenario": config.mujoco_scenario,
     }, ""

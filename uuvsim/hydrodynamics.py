@@ -32,6 +32,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 from scipy.optimize import brentq
 
 RHO_SEAWATER = 1025.0  # kg/m^3, in-situ density of the default ocean
@@ -135,12 +136,97 @@ def cross(a, b):
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
-def _surface_force(q_area, vhat, normal, lift_slope, induced_drag):
-    """Lift and induced drag of a thin surface with unit ``normal`` (n, 3) in flow ``vhat``."""
-    s = np.einsum("ni,ni->n", normal, vhat)[:, None]  # sine of the incidence
-    lift = -lift_slope * s * (normal - s * vhat)
-    drag = -induced_drag * s**2 * vhat
-    return q_area[:, None] * (lift + drag)
+def packed_parameters(p: GliderHydro) -> np.ndarray:
+    """The parameters :func:`wrench_one` reads, in its order (see :data:`PACKED_FIELDS`)."""
+    m = p.added_mass
+    return np.array(
+        [
+            p.area, p.cd0, p.hull_lift_slope, p.hull_induced_drag,
+            p.wing_lift_slope, p.wing_induced_drag, *p.wing_pos,
+            p.fin_area, p.fin_lift_slope, p.fin_induced_drag, *p.fin_pos,
+            p.rudder_effectiveness, *p.pump_pos,
+            0.0, m[1] - m[0], m[2] - m[0],
+        ],
+        dtype=float,
+    )  # fmt: skip
+
+
+#: Names of the entries of :func:`packed_parameters`.
+PACKED_FIELDS = (
+    "area", "cd0", "hull_lift_slope", "hull_induced_drag", "wing_lift_slope", "wing_induced_drag",
+    "wing_x", "wing_y", "wing_z", "fin_area", "fin_lift_slope", "fin_induced_drag",
+    "fin_x", "fin_y", "fin_z", "rudder_effectiveness", "pump_x", "pump_y", "pump_z",
+    "extra_mass_x", "extra_mass_y", "extra_mass_z",
+)  # fmt: skip
+
+
+@njit(cache=True, inline="always")
+def _cross3(a0, a1, a2, b0, b1, b2):
+    return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+
+
+@njit(cache=True, inline="always")
+def _flow(v, om, r0, r1, r2, rho, wet):
+    """Unit flow direction and dynamic pressure at body point r (the point's own velocity)."""
+    c0, c1, c2 = _cross3(om[0], om[1], om[2], r0, r1, r2)
+    u0, u1, u2 = v[0] + c0, v[1] + c1, v[2] + c2
+    speed = np.sqrt(u0 * u0 + u1 * u1 + u2 * u2 + _V_EPS * _V_EPS)
+    return u0 / speed, u1 / speed, u2 / speed, 0.5 * rho * speed * speed * wet
+
+
+@njit(cache=True, inline="always")
+def _surface(qa, h0, h1, h2, n0, n1, n2, lift_slope, induced_drag):
+    """Lift and induced drag of a thin surface with unit normal n in the flow direction h."""
+    s = n0 * h0 + n1 * h1 + n2 * h2  # sine of the incidence
+    lift, drag = -lift_slope * s, -induced_drag * s * s
+    return (
+        qa * (lift * (n0 - s * h0) + drag * h0),
+        qa * (lift * (n1 - s * h1) + drag * h1),
+        qa * (lift * (n2 - s * h2) + drag * h2),
+    )
+
+
+@njit(cache=True)
+def wrench_one(p, v, om, rudder, pump_volume, g, displaced_volume, wet, rho, out):
+    """Wrench on one glider, body frame, written to ``out`` (force [N], torque [N m]).
+
+    The compiled kernel behind :func:`body_wrench` and the MuJoCo plant; ``p`` is
+    :func:`packed_parameters`, the other arguments are one row of :func:`body_wrench`'s.
+    """
+    area, cd0, a_h, cdi_h, a_w, cdi_w = p[0], p[1], p[2], p[3], p[4], p[5]
+    fin_area, a_f, cdi_f = p[9], p[10], p[11]
+    # Hull: axisymmetric, lift from the crossflow, parasitic drag plus its induced drag.
+    h0, h1, h2, q = _flow(v, om, 0.0, 0.0, 0.0, rho, wet)
+    c = h0  # cosine of the total incidence
+    lift, drag = q * area * a_h * c, q * area * (cd0 + cdi_h * (1.0 - c * c))
+    f0 = lift * (1.0 - c * h0) - drag * h0
+    f1 = lift * (0.0 - c * h1) - drag * h1
+    f2 = lift * (0.0 - c * h2) - drag * h2
+    # Wings: a thin surface with normal z at the wing aerodynamic centre.
+    h0, h1, h2, q = _flow(v, om, p[6], p[7], p[8], rho, wet)
+    w0, w1, w2 = _surface(q * area, h0, h1, h2, 0.0, 0.0, 1.0, a_w, cdi_w)
+    # Fin and rudder: normal y turned by the effective rudder incidence (hinge axis -z).
+    delta = p[15] * rudder
+    h0, h1, h2, q = _flow(v, om, p[12], p[13], p[14], rho, wet)
+    n0, n1 = np.sin(delta), np.cos(delta)
+    r0, r1, r2 = _surface(q * fin_area, h0, h1, h2, n0, n1, 0.0, a_f, cdi_f)
+    # Velocity part of the anisotropic added mass (Kirchhoff): the isotropic surge value is in
+    # MuJoCo's armature, the remainder gives the Munk moment P x v and coupling force P x omega.
+    m0, m1, m2 = p[19] * v[0] * wet, p[20] * v[1] * wet, p[21] * v[2] * wet
+    # Buoyancy: the hull's displaced volume at the CB, the pump's volume at the nose bladder.
+    hull_b = -rho * GRAVITY * displaced_volume * wet
+    pump_b = -rho * GRAVITY * pump_volume * wet
+    b0, b1, b2 = pump_b * g[0], pump_b * g[1], pump_b * g[2]
+    k0, k1, k2 = _cross3(m0, m1, m2, om[0], om[1], om[2])
+    out[0] = f0 + w0 + r0 + hull_b * g[0] + b0 + k0
+    out[1] = f1 + w1 + r1 + hull_b * g[1] + b1 + k1
+    out[2] = f2 + w2 + r2 + hull_b * g[2] + b2 + k2
+    t = _cross3(p[6], p[7], p[8], w0, w1, w2)
+    u = _cross3(p[12], p[13], p[14], r0, r1, r2)
+    b = _cross3(p[16], p[17], p[18], b0, b1, b2)
+    k = _cross3(m0, m1, m2, v[0], v[1], v[2])
+    for j in range(3):
+        out[3 + j] = t[j] + u[j] + b[j] + k[j]
 
 
 def body_wrench(
@@ -170,7 +256,7 @@ def body_wrench(
         Volume change of the buoyancy engine [m^3], positive more buoyant.
     gravity_body : ndarray, shape (n, 3)
         Unit vector of gravity (pointing down) in the body frame.
-    displaced_volume : float
+    displaced_volume : float or ndarray, shape (n,)
         Displaced volume at zero pump volume [m^3].
     wet : ndarray, shape (n,)
         Immersed fraction in [0, 1]; scales buoyancy and hydrodynamic forces.
@@ -182,49 +268,19 @@ def body_wrench(
     force, torque : ndarray, shape (n, 3)
         Force [N] and torque about the centre of buoyancy [N m], body frame.
     """
+    v_body, omega_body = np.asarray(v_body, float), np.asarray(omega_body, float)
     n = v_body.shape[0]
-    ex = np.broadcast_to([1.0, 0.0, 0.0], (n, 3))
-    ez = np.broadcast_to([0.0, 0.0, 1.0], (n, 3))
-    wing_r = np.asarray(p.wing_pos)
-    fin_r = np.asarray(p.fin_pos)
-    pump_r = np.asarray(p.pump_pos)
-
-    def flow(r):
-        v = v_body + cross(omega_body, r)
-        speed = np.sqrt(np.einsum("ni,ni->n", v, v) + _V_EPS**2)
-        return v / speed[:, None], 0.5 * rho * speed**2 * wet
-
-    # Hull: axisymmetric, lift from the crossflow, parasitic drag plus its induced drag.
-    vhat, q = flow(np.zeros(3))
-    c = vhat[:, 0:1]  # cosine of the total incidence
-    hull = (q * p.area)[:, None] * (
-        p.hull_lift_slope * c * (ex - c * vhat)
-        - (p.cd0 + p.hull_induced_drag * (1.0 - c**2)) * vhat
-    )
-    # Wings: a thin surface with normal z at the wing aerodynamic centre.
-    vhat_w, q_w = flow(wing_r)
-    wing = _surface_force(q_w * p.area, vhat_w, ez, p.wing_lift_slope, p.wing_induced_drag)
-    # Fin and rudder: normal y turned by the effective rudder incidence (hinge axis -z).
-    delta = p.rudder_effectiveness * rudder
-    fin_n = np.stack([np.sin(delta), np.cos(delta), np.zeros(n)], axis=1)
-    vhat_f, q_f = flow(fin_r)
-    fin = _surface_force(q_f * p.fin_area, vhat_f, fin_n, p.fin_lift_slope, p.fin_induced_drag)
-
-    # Velocity part of the anisotropic added mass (Kirchhoff): the isotropic surge value is in
-    # MuJoCo's armature, the remainder gives the Munk moment P x v and coupling force P x omega.
-    m_extra = np.asarray(p.added_mass) - p.added_mass[0]
-    momentum = m_extra * v_body * wet[:, None]
-
-    # Buoyancy: the hull's displaced volume at the CB, the pump's volume at the nose bladder.
-    up = -gravity_body
-    hull_b = (rho * GRAVITY * displaced_volume * wet)[:, None] * up
-    pump_b = (rho * GRAVITY * pump_volume * wet)[:, None] * up
-
-    force = hull + wing + fin + hull_b + pump_b + cross(momentum, omega_body)
-    torque = (
-        cross(wing_r, wing) + cross(fin_r, fin) + cross(pump_r, pump_b) + cross(momentum, v_body)
-    )
-    return force, torque
+    row = np.ones(n)
+    rudder, pump, wet = (np.asarray(x, float) * row for x in (rudder, pump_volume, wet))
+    volume = np.asarray(displaced_volume, float) * row
+    g = np.asarray(gravity_body, float)
+    packed, out = packed_parameters(p), np.empty((n, 6))
+    for i in range(n):
+        wrench_one(
+            packed, v_body[i], omega_body[i], rudder[i], pump[i], g[i], volume[i], wet[i], rho,
+            out[i],
+        )  # fmt: skip
+    return out[:, :3], out[:, 3:]
 
 
 @dataclass(frozen=True)

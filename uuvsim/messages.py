@@ -6,7 +6,7 @@ compact: a 4-byte header (sender, type, sample number) and floats of ``bytes_per
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -25,7 +25,7 @@ class Prediction:
     sender: int
     k: int
     plan: np.ndarray  # (p, 3), normalised controls
-    heard: tuple[int, ...] = ()
+    heard: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))  # (n,), read-only
 
     def nbytes(self, bytes_per_float: int) -> int:
         """Size on the wire."""

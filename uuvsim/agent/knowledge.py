@@ -61,6 +61,7 @@ class FleetKnowledge:
         """Take in the messages delivered this sample."""
         self.recovered, self.escaped_clear, self.measurements = [], [], []
         self.emerge_orders = []
+        gossip = []
         for msg in sorted(messages, key=lambda m: (m.sender, m.k, type(m).__name__)):
             self._heard[msg.sender] = max(self._heard[msg.sender], msg.k)
             if isinstance(msg, Measurement):
@@ -73,7 +74,7 @@ class FleetKnowledge:
             elif isinstance(msg, MissionUpdate):
                 self.mission_updates.setdefault(msg.task_id, msg)
             elif isinstance(msg, Prediction):
-                self._merge_heard(msg)
+                gossip.append(msg.heard)
                 if msg.sender in self.plans and self.plans[msg.sender].k > msg.k:
                     continue
                 self.plans[msg.sender] = msg
@@ -88,18 +89,24 @@ class FleetKnowledge:
                 self.escaping[msg.sender] = msg
                 if msg.clear:
                     self.escaped_clear.append(msg.sender)
+        self._merge_heard(gossip)
 
-    def _merge_heard(self, msg: Prediction) -> None:
-        """Take in what the sender says it last heard from each vehicle (gossip)."""
-        heard = np.asarray(msg.heard, dtype=np.int64)[: self.n_vehicles]
-        if msg.sender <= heard.size:
-            heard[msg.sender - 1] = -1  # what it says of itself is its own message, counted above
-        view = self._heard[1 : heard.size + 1]
-        np.maximum(view, heard, out=view)
+    def _merge_heard(self, gossip: list[np.ndarray]) -> None:
+        """Take in what the senders say they last heard from each vehicle, in one operation.
 
-    def heard_vector(self) -> tuple[int, ...]:
-        """Last sample heard from each vehicle 1..n (-1: never), for the gossip."""
-        return tuple(self._heard[1:].tolist())
+        What a sender says of itself is at most the sample of its message, already counted.
+        Vectors of another length (none sent) are ignored.
+        """
+        full = [g for g in gossip if g.size == self.n_vehicles]
+        if full:
+            view = self._heard[1:]
+            np.maximum(view, np.max(np.vstack(full), axis=0), out=view)
+
+    def heard_vector(self) -> np.ndarray:
+        """Last sample heard from each vehicle 1..n (-1: never), for the gossip (read-only)."""
+        heard = self._heard[1:].copy()
+        heard.flags.writeable = False
+        return heard
 
     def prediction_is_fresh(self, vehicle: int, k: int, delay: int = 1) -> bool:
         """Whether ``vehicle``'s motion over the horizon is known.

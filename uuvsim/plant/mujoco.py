@@ -30,20 +30,16 @@ import numpy as np
 
 from uuvsim.currents import CurrentField
 from uuvsim.errors import SimulationError, UserError
-from uuvsim.hydrodynamics import (
-    RHO_SEAWATER,
-    SLOCUM,
-    GliderHydro,
-    body_wrench,
-    cross,
-    immersion,
-)
+from uuvsim.hydrodynamics import RHO_SEAWATER, SLOCUM, GliderHydro, packed_parameters
+from uuvsim.plant import mujoco_kernels
 from uuvsim.plant.base import Plant
 from uuvsim.resources import data_dir
 
 OCEAN_SCENE = ("slocum", "scene.xml")  # models/ folder and file whose world is the arena
 ACTUATORS = ("rudder", "battery", "pump")  # order of the command vector
-CC = 1e-6  # m^3 per cubic centimetre
+# The current at each vehicle is read once per stretch of physics steps this long (where the
+# vehicle will be half-way through it) and held: a glider moves ~0.15 m in it.
+CURRENT_HOLD_S = 0.5  # s
 # Emergency drop weight: lead released on ESCAPE, worth this much buoyancy [cc]. It exceeds the
 # pump limit, so even a glider frozen at full dive ballast gains net positive buoyancy and rises.
 DROP_WEIGHT_CC = 750.0  # cc (0.77 kg of lead in sea water)
@@ -116,19 +112,6 @@ class VehicleState:
     pump_cc: float  # cc, actual
     command: np.ndarray  # the held command (rudder rad, battery m, pump cc)
     frozen: tuple[bool, bool, bool]  # per actuator, in command order
-
-
-def _rotation(quat: np.ndarray) -> np.ndarray:
-    """Rotation matrices (n, 3, 3), body to world, of unit quaternions (n, 4) w-first."""
-    w, x, y, z = quat.T
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
 
 
 def _vehicle_spec(model_name: str) -> mujoco.MjSpec:
@@ -218,6 +201,7 @@ class MujocoPlant(Plant):
         self.data.qvel[self._dadr + 1] = cv
         mujoco.mj_forward(self.model, self.data)
         self._t_target = 0.0
+        self._steps(0)  # loads (or on a new machine compiles) the kernels now, not mid-run
 
     # -- construction ------------------------------------------------------------------------
 
@@ -252,6 +236,20 @@ class MujocoPlant(Plant):
         for i, v in enumerate(specs):
             self._groups.setdefault(v.model, []).append(i)
         self._groups = {k: np.array(g) for k, g in self._groups.items()}
+        self._params = np.array([packed_parameters(x.hydro) for x in models])
+        self._radius = np.array([x.hydro.hull_radius for x in models])
+        self._current_now = np.zeros((n, 2))  # m/s, at each vehicle now (read-outs)
+        self._current_stretch = np.zeros((n, 2))  # m/s, held over a stretch of physics steps
+        self._current_key = None  # simulated time _current_now was read at (None: read again)
+        # Views of MuJoCo's buffers (never reallocated) and the per-step constants, in the
+        # order of mujoco_kernels.apply_forces.
+        d = self.data
+        self._buffers = (d.qpos, d.qvel, d.ctrl, d.qfrc_applied, float(m.opt.timestep))
+        self._step_args = (
+            self._qadr, self._dadr, self._rudder_q, self._act,
+            self._command, self._setpoint, self._rate, self._frozen, self._dropped,
+            self._volume, self._current_stretch, self._params, self._radius, self.rho,
+        )  # fmt: skip
         for i, x in enumerate(models):
             d = self._dadr[i]
             m.dof_armature[d : d + 3] = x.hydro.added_mass[0]  # isotropic part, world frame
@@ -272,27 +270,30 @@ class MujocoPlant(Plant):
     def set_command(self, i: int, command) -> None:
         """Hold ``command`` (rudder rad, battery m, pump cc) on vehicle ``i``, clipped to limits."""
         c = np.asarray(command, float)
-        if c.shape != (3,) or not np.all(np.isfinite(c)):
+        if c.shape != (3,) or not np.isfinite(c.sum()):
             raise ValueError(f"command of {self.names[i]} must be 3 finite numbers, got {command}")
-        self._command[i] = np.clip(c, self._lo[i], self._hi[i])
+        np.minimum(np.maximum(c, self._lo[i]), self._hi[i], out=self._command[i])
 
     def advance(self, dt: float) -> None:
         """Advance by ``dt`` seconds in physics steps; the clock never drifts from the sum."""
         self._t_target += dt
-        steps = int(round((self._t_target - self.data.time) / self.model.opt.timestep))
-        for _ in range(steps):
-            self._step()
-        if not np.all(np.isfinite(self.data.qpos)) or not np.all(np.isfinite(self.data.qvel)):
-            raise SimulationError(f"MuJoCo plant state is not finite at t = {self.data.time} s")
+        timestep = self.model.opt.timestep
+        steps = int(round((self._t_target - self.data.time) / timestep))
+        hold = max(int(round(CURRENT_HOLD_S / timestep)), 1)
+        while steps > 0:
+            stretch = min(steps, hold)
+            self._steps(stretch)
+            steps -= stretch
+        d = self.data
+        if not np.isfinite(d.qpos.sum() + d.qvel.sum()):  # a NaN or inf anywhere shows in a sum
+            raise SimulationError(f"MuJoCo plant state is not finite at t = {d.time} s")
         self.time = self.data.time
         self._integrate_water_track(dt)
 
     def velocity_through_water(self) -> np.ndarray:
         """Horizontal velocity of each hull through the water, world frame (n, 2) [m/s]."""
-        pos, _ = self._pose()
         vel = self.data.qvel[self._dadr[:, None] + np.arange(2)]
-        cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], self.data.time)
-        return vel - np.column_stack([cu, cv])
+        return vel - self._current_at_vehicles()
 
     # -- extra read-outs and fault hooks -----------------------------------------------------
 
@@ -361,6 +362,7 @@ class MujocoPlant(Plant):
         self._frozen[:] = snap["frozen"]
         self._dropped[:] = snap["dropped"]
         self._t_target = snap["t_target"]
+        self._current_key = None
         mujoco.mj_forward(self.model, self.data)
         self.time = self.data.time
 
@@ -401,6 +403,31 @@ class MujocoPlant(Plant):
             frozen=tuple(bool(f) for f in self._frozen[i]),
         )
 
+    def flight_data(self, i: int, out: np.ndarray | None = None) -> np.ndarray:
+        """What LOWCTRL flies on, of vehicle ``i``, as one array (fast; called every tick).
+
+        Parameters
+        ----------
+        i : int
+            Vehicle index.
+        out : ndarray, shape (len(FLIGHT_FIELDS),), optional
+            Written in place if given.
+
+        Returns
+        -------
+        ndarray
+            The entries of :data:`~uuvsim.plant.mujoco_kernels.FLIGHT_FIELDS`, as in
+            :meth:`vehicle_state`.
+        """
+        if out is None:
+            out = np.empty(len(mujoco_kernels.FLIGHT_FIELDS))
+        d = self.data
+        mujoco_kernels.flight_data(
+            d.qpos, d.qvel, self._qadr[i], self._dadr[i], self._rudder_q[i], self._battery_q[i],
+            self._current_at_vehicles()[i], self._setpoint[i, 2], out,
+        )  # fmt: skip
+        return out
+
     def sensor(self, i: int, name: str) -> np.ndarray:
         """Return the reading of MJCF sensor ``name`` (e.g. ``"imu_gyro"``) of vehicle ``i``."""
         return self.data.sensor(f"{self.names[i]}/{name}").data.copy()
@@ -412,45 +439,39 @@ class MujocoPlant(Plant):
     # -- physics -----------------------------------------------------------------------------
 
     def _pose(self):
-        q = self.data.qpos
-        pos = q[self._qadr[:, None] + np.arange(3)]
-        quat = q[self._qadr[:, None] + np.arange(3, 7)]
-        return pos, _rotation(quat / np.linalg.norm(quat, axis=1, keepdims=True))
+        return mujoco_kernels.rotations(self.data.qpos, self._qadr)
 
-    def _step(self):
-        dt = self.model.opt.timestep
-        move = np.clip(self._command - self._setpoint, -self._rate * dt, self._rate * dt)
-        self._setpoint += np.where(self._frozen, 0.0, move)
-        self.data.ctrl[self._act] = self._setpoint[:, :2]
-        self._apply_forces()
-        mujoco.mj_step(self.model, self.data)
-
-    def _apply_forces(self):
+    def _current_at_vehicles(self) -> np.ndarray:
+        """The current (n, 2) at each vehicle now; read once per state (kept in _current_now)."""
         d = self.data
-        pos, rot = self._pose()
-        vel = d.qvel[self._dadr[:, None] + np.arange(3)]
-        omega = d.qvel[self._dadr[:, None] + np.arange(3, 6)]
-        cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], d.time)
-        v_rel = vel - np.column_stack([cu, cv, np.zeros_like(cu)])
-        rot_t = np.swapaxes(rot, 1, 2)
-        v_body = np.einsum("nij,nj->ni", rot_t, v_rel)
-        g_body = -rot_t[:, :, 2]  # world -z in body frame
-        rudder = d.qpos[self._rudder_q]
-        for name, idx in self._groups.items():
-            hydro = MODELS[name].hydro
-            force_b, torque_b = body_wrench(
-                hydro,
-                v_body[idx],
-                omega[idx],
-                rudder[idx],
-                (self._setpoint[idx, 2] + self._dropped[idx]) * CC,
-                g_body[idx],
-                self._volume[idx],
-                immersion(pos[idx, 2], hydro.hull_radius),
-                self.rho,
+        if d.time != self._current_key:
+            pos = d.qpos[self._qadr[:, None] + np.arange(3)]
+            cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], d.time)
+            self._current_now[:, 0], self._current_now[:, 1] = cu, cv
+            self._current_key = d.time
+        return self._current_now
+
+    def _steps(self, steps: int) -> None:
+        """``steps`` physics steps in the current at each vehicle's mid-stretch position.
+
+        The current is read where each vehicle will be half-way through the stretch (from its
+        present velocity), and held: second-order accurate in the stretch's length.
+        """
+        d, half = self.data, 0.5 * steps * self.model.opt.timestep
+        pos = d.qpos[self._qadr[:, None] + np.arange(3)]
+        pos = pos + half * d.qvel[self._dadr[:, None] + np.arange(3)]
+        cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], d.time + half)
+        self._current_stretch[:, 0], self._current_stretch[:, 1] = cu, cv
+        if mujoco_kernels.MJ_STEP_ADDRESS:
+            mujoco_kernels.advance_steps(
+                mujoco_kernels.MJ_STEP_ADDRESS,
+                self.model._address,
+                self.data._address,
+                steps,
+                *self._buffers,
+                *self._step_args,
             )
-            # xfrc_applied acts at the hull's CoM: move the torque from the CB to it.
-            torque_b = torque_b - cross(self._ipos[idx], force_b)
-            r = rot[idx]
-            d.xfrc_applied[self._body[idx], :3] = np.einsum("nij,nj->ni", r, force_b)
-            d.xfrc_applied[self._body[idx], 3:] = np.einsum("nij,nj->ni", r, torque_b)
+            return
+        for _ in range(steps):
+            mujoco_kernels.apply_forces(*self._buffers, *self._step_args)
+            mujoco.mj_step(self.model, self.data)

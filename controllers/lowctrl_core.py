@@ -1,0 +1,219 @@
+"""LOWCTRL's loops for one sample, compiled: heading, horizontal speed, pitch, depth band, limits.
+
+:class:`controllers.lowctrl.GliderLowLevelController` keeps the interface, the gains and what
+changes once per formation sample (set-point, depth target, faults); every LOWCTRL sample it
+calls :func:`tick` here with the vehicle's flight data. The design is described in the
+``controllers.lowctrl`` module docstring; this module is the same design written so that Numba
+compiles it, since a fleet runs it some 600 times per formation sample and Python's per-call
+costs would otherwise exceed the physics.
+
+State and gains are one-element NumPy record arrays (:data:`STATE`, :data:`GAINS`), so both
+Python and the compiled code read them by field name. Flight data follow
+:data:`uuvsim.plant.mujoco_kernels.FLIGHT_FIELDS`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from uuvsim.glide import pitch_pid
+
+MIN_SPEED = 0.05  # m/s, below this the speed schedule and the rudder feed-forward saturate
+CURRENT_TAU = 60.0  # s, time constant of the low-pass current estimate
+INFLECT_TOL_CC = 20.0  # cc, the pump is "reversing" until this close to its command
+SURFACE_DEPTH = 0.5  # m, shallower than this the glider is at the surface (antenna out)
+PITCH_OFF = np.radians(5.0)  # rad, pitch error beyond which the speed loop does not integrate
+
+#: Modes, by their number in :data:`STATE` ``mode``.
+MODES = ("dive", "climb", "surface", "surfaced")
+DIVE, CLIMB, SURFACE, SURFACED = range(4)
+
+# Flight data entries (uuvsim.plant.mujoco_kernels.FLIGHT_FIELDS).
+(DEPTH, PITCH, HEADING, YAW_RATE, SPEED, WATER_X, WATER_Y, WATER_Z, GROUND_X, GROUND_Y,
+ CURRENT_X, CURRENT_Y, RUDDER, BATTERY, PUMP_CC) = range(15)  # fmt: skip
+
+#: What LOWCTRL remembers between samples.
+STATE = np.dtype(
+    [
+        ("cmd_rudder", "f8"), ("cmd_battery", "f8"), ("cmd_pump", "f8"),  # rad, m, cc
+        ("current_x", "f8"), ("current_y", "f8"),  # m/s, low-pass current estimate
+        ("heading_i", "f8"),  # rad s, heading-error integral
+        ("speed_i", "f8"),  # m, speed-error integral
+        ("v_filtered", "f8"),  # m/s, pre-filtered speed reference, NaN before the first
+        ("ref0", "f8"), ("ref_turn", "f8"), ("ref_span", "f8"), ("ref_t", "f8"),  # heading ramp
+        ("speed_ref", "f8"),  # m/s, horizontal (ground along the track if course)
+        ("mode", "i8"),  # index in MODES
+        ("band_upper", "f8"), ("band_lower", "f8"),  # m, the depth band flown now
+        ("pitch_integral", "f8"), ("pitch_last", "f8"),  # pitch PID; last is NaN at first
+    ]
+)  # fmt: skip
+
+#: Gains and limits, fixed for a controller.
+GAINS = np.dtype(
+    [
+        ("h_kp", "f8"), ("h_ki", "f8"), ("h_kd", "f8"), ("turn_gain", "f8"),
+        ("design_speed", "f8"), ("schedule_min", "f8"), ("schedule_max", "f8"),
+        ("s_kp", "f8"), ("s_ki", "f8"), ("reference_tau", "f8"), ("k_horizontal", "f8"),
+        ("min_pump", "f8"), ("max_pump", "f8"), ("v_lo", "f8"), ("v_hi", "f8"),
+        ("p_kp", "f8"), ("p_ki", "f8"), ("p_kd", "f8"), ("glide_pitch", "f8"),
+        ("lo_rudder", "f8"), ("lo_battery", "f8"), ("lo_pump", "f8"),
+        ("hi_rudder", "f8"), ("hi_battery", "f8"), ("hi_pump", "f8"),
+        ("rate_rudder", "f8"), ("rate_battery", "f8"), ("rate_pump", "f8"),
+        ("course", "i8"),  # 1: steer the course over ground, 0: the hull heading
+    ]
+)  # fmt: skip
+
+
+@njit(cache=True)
+def wrap(angle):
+    """Angle in (-pi, pi]."""
+    return np.arctan2(np.sin(angle), np.cos(angle))
+
+
+@njit(cache=True)
+def heading_ref(s):
+    """The heading (or course) reference now [rad]: the ramp of the present sample."""
+    if s.ref_span <= 0:
+        return wrap(s.ref0 + s.ref_turn)
+    return wrap(s.ref0 + s.ref_turn * min(s.ref_t / s.ref_span, 1.0))
+
+
+@njit(cache=True)
+def _course(f):
+    vx, vy = f[GROUND_X], f[GROUND_Y]
+    if np.hypot(vx, vy) < MIN_SPEED:
+        return f[HEADING]
+    return np.arctan2(vy, vx)
+
+
+@njit(cache=True)
+def _water_reference(s, g):
+    """(heading, horizontal speed through water, turn rate) that fly the reference."""
+    rate = 0.0
+    if s.ref_span > 0 and s.ref_t < s.ref_span:
+        rate = s.ref_turn / s.ref_span
+    if g.course == 0:
+        return heading_ref(s), s.speed_ref, rate
+    # Course over ground: fly through the water the ground velocity minus the current.
+    chi = heading_ref(s)
+    want_x = s.speed_ref * np.cos(chi) - s.current_x
+    want_y = s.speed_ref * np.sin(chi) - s.current_y
+    speed = min(max(np.hypot(want_x, want_y), g.v_lo), g.v_hi)
+    return np.arctan2(want_y, want_x), speed, rate
+
+
+@njit(cache=True)
+def _update_mode(s, g, f):
+    if s.band_lower <= 0:  # surface
+        if s.mode == DIVE or s.mode == CLIMB:
+            s.mode = SURFACE
+        if s.mode == SURFACE and f[DEPTH] < SURFACE_DEPTH:
+            s.mode = SURFACED
+        return
+    if s.mode == SURFACE or s.mode == SURFACED:
+        s.mode = DIVE
+    # Inflect early by the depth covered while the pump reverses (half the reversal time at the
+    # present vertical speed), so that the band is kept rather than overshot.
+    reversal = 2 * abs(f[PUMP_CC]) / g.rate_pump
+    lead = 0.5 * reversal * abs(f[WATER_Z])
+    if s.mode == DIVE and f[DEPTH] >= s.band_lower - lead:
+        s.mode = CLIMB
+    elif s.mode == CLIMB and f[DEPTH] <= s.band_upper + lead:
+        s.mode = DIVE
+
+
+@njit(cache=True)
+def _rudder(s, g, f, dt):
+    if s.mode == SURFACED:
+        s.heading_i = 0.0
+        return 0.0  # no flow over the rudder worth steering with
+    psi_ref, _, rate = _water_reference(s, g)
+    error = wrap(psi_ref - f[HEADING])
+    speed = max(f[SPEED], MIN_SPEED)
+    k = min(max(g.design_speed / speed, g.schedule_min), g.schedule_max)
+    # Feed-forward: the rudder of a steady turn at the reference rate (yaw rate per rudder grows
+    # with speed, so the design-speed gain is scaled).
+    ff = rate / (g.turn_gain * speed / g.design_speed)
+    raw = ff + k * (g.h_kp * error + g.h_ki * s.heading_i + g.h_kd * (rate - f[YAW_RATE]))
+    out = min(max(raw, g.lo_rudder), g.hi_rudder)
+    # The integral acts on what is tracked: the heading, or the course over ground (so a wrong
+    # current estimate or speed still leaves no steady course error).
+    if g.course == 1:
+        error = wrap(heading_ref(s) - _course(f))
+    # Anti-windup: integrate only while the rudder is free or the error unwinds it.
+    if out == raw or np.sign(error) != np.sign(raw):
+        s.heading_i += error * dt
+    return out
+
+
+@njit(cache=True)
+def _vertical(s, g, f, dt):
+    if s.mode == SURFACED:
+        s.speed_i = 0.0
+        return 0.0, g.hi_pump  # float: full buoyancy, battery centred
+    _, v_want, _ = _water_reference(s, g)
+    # Pre-filter the reference: a pump step alone overshoots in speed (the bladder at the nose
+    # also pitches the glider), the designed filter keeps the step within bounds.
+    if np.isnan(s.v_filtered):
+        s.v_filtered = v_want
+    else:
+        s.v_filtered += dt / (g.reference_tau + dt) * (v_want - s.v_filtered)
+    v_ref = s.v_filtered
+    sign = 1.0 if (s.mode == CLIMB or s.mode == SURFACE) else -1.0
+    if s.mode == SURFACE:
+        magnitude = g.hi_pump
+    else:
+        error = v_ref - np.hypot(f[WATER_X], f[WATER_Y])
+        raw = (v_ref / g.k_horizontal) ** 2 + g.s_kp * error + g.s_ki * s.speed_i
+        magnitude = min(max(raw, g.min_pump), min(g.max_pump, g.hi_pump))
+        # While the pump reverses (an inflection) the horizontal speed collapses whatever the
+        # pump does: integrating that error would wind up.
+        reversing = sign * f[PUMP_CC] < g.min_pump - INFLECT_TOL_CC
+        pitch_off = abs(f[PITCH] - sign * g.glide_pitch) > PITCH_OFF
+        unwinding = magnitude == raw or np.sign(error) != np.sign(raw)
+        if not (reversing or pitch_off) and unwinding:
+            s.speed_i += error * dt
+    battery, s.pitch_integral, s.pitch_last = pitch_pid(
+        g.p_kp, g.p_ki, g.p_kd, g.hi_battery, s.pitch_integral, s.pitch_last,
+        sign * g.glide_pitch, f[PITCH], dt,
+    )  # fmt: skip
+    return battery, sign * magnitude
+
+
+@njit(cache=True)
+def _limited(cmd, target, lo, hi, rate, dt):
+    step = min(max(target - cmd, -rate * dt), rate * dt)
+    return min(max(cmd + step, lo), hi)
+
+
+@njit(cache=True)
+def tick(state, gains, f, dt, out):
+    """One LOWCTRL sample of a healthy controller; the command is written to ``out``.
+
+    Parameters
+    ----------
+    state : ndarray of :data:`STATE`, shape (1,)
+        Updated in place.
+    gains : ndarray of :data:`GAINS`, shape (1,)
+        Gains and limits.
+    f : ndarray
+        Flight data (:data:`uuvsim.plant.mujoco_kernels.FLIGHT_FIELDS`).
+    dt : float
+        Sample time [s].
+    out : ndarray, shape (3,)
+        Rudder [rad], battery [m], pump [cc]: the travel and rate limits already applied, as
+        the plant applies them, so that the anti-windup sees what is really flown.
+    """
+    s, g = state[0], gains[0]
+    alpha = min(dt / CURRENT_TAU, 1.0)
+    s.current_x += alpha * (f[CURRENT_X] - s.current_x)
+    s.current_y += alpha * (f[CURRENT_Y] - s.current_y)
+    _update_mode(s, g, f)
+    rudder = _rudder(s, g, f, dt)
+    battery, pump = _vertical(s, g, f, dt)
+    s.cmd_rudder = _limited(s.cmd_rudder, rudder, g.lo_rudder, g.hi_rudder, g.rate_rudder, dt)
+    s.cmd_battery = _limited(s.cmd_battery, battery, g.lo_battery, g.hi_battery, g.rate_battery, dt)
+    s.cmd_pump = _limited(s.cmd_pump, pump, g.lo_pump, g.hi_pump, g.rate_pump, dt)
+    s.ref_t += dt
+    out[0], out[1], out[2] = s.cmd_rudder, s.cmd_battery, s.cmd_pump

@@ -1,0 +1,210 @@
+"""Compiled kernels of the MuJoCo fleet: physics steps with hydrodynamics, and state read-outs.
+
+A glider fleet's ``mj_step`` is cheap (about 20 µs for five gliders), so anything done in Python
+between two steps would dominate a run. :func:`advance_steps` is compiled with Numba and does a
+whole stretch of steps: move each actuator toward its command at its rate limit, compute each
+vehicle's wrench (:func:`uuvsim.hydrodynamics.wrench_one`) from its velocity relative to the
+water, write it to ``qfrc_applied`` and call MuJoCo's own ``mj_step`` from the shared library
+the ``mujoco`` package ships (through ``ctypes``). Where that library cannot be found, the
+plant calls :func:`apply_forces` and ``mujoco.mj_step`` step by step instead: the same physics,
+slower.
+
+:func:`rotations` and :func:`flight_data` read the vehicles' attitude and what LOWCTRL flies on
+without a round of small NumPy operations per vehicle.
+
+The arrays passed in are views of the ``mjData`` buffers (``qpos``, ``qvel``, ``ctrl``,
+``qfrc_applied``), which MuJoCo never reallocates, so the kernels read and write MuJoCo's state
+in place.
+"""
+
+from __future__ import annotations
+
+import ctypes
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+from uuvsim.hydrodynamics import wrench_one
+
+CC = 1e-6  # m^3 per cubic centimetre
+
+
+def _load_mj_step():
+    """MuJoCo's ``mj_step`` as a ctypes function, or None if the library is not found."""
+    folder = Path(mujoco.__file__).parent
+    for pattern in ("libmujoco.so*", "libmujoco*.dylib", "mujoco.dll"):
+        for path in sorted(folder.glob(pattern)):
+            try:
+                function = ctypes.CDLL(str(path)).mj_step
+            except (OSError, AttributeError):
+                continue
+            function.argtypes = [ctypes.c_void_p, ctypes.c_void_p]
+            function.restype = None
+            return function
+    return None
+
+
+_MJ_STEP = _load_mj_step()
+#: Address of MuJoCo's ``mj_step`` for :func:`advance_steps`, or 0 if the library was not found.
+MJ_STEP_ADDRESS = ctypes.cast(_MJ_STEP, ctypes.c_void_p).value if _MJ_STEP else 0
+
+
+@njit(cache=True, inline="always")
+def _rotation_into(qpos, a, rot):
+    """Rotation matrix (body to world) of the free joint at qpos address ``a``."""
+    w, x, y, z = qpos[a + 3], qpos[a + 4], qpos[a + 5], qpos[a + 6]
+    norm = np.sqrt(w * w + x * x + y * y + z * z)
+    w, x, y, z = w / norm, x / norm, y / norm, z / norm
+    rot[0, 0] = 1 - 2 * (y * y + z * z)
+    rot[0, 1] = 2 * (x * y - w * z)
+    rot[0, 2] = 2 * (x * z + w * y)
+    rot[1, 0] = 2 * (x * y + w * z)
+    rot[1, 1] = 1 - 2 * (x * x + z * z)
+    rot[1, 2] = 2 * (y * z - w * x)
+    rot[2, 0] = 2 * (x * z - w * y)
+    rot[2, 1] = 2 * (y * z + w * x)
+    rot[2, 2] = 1 - 2 * (x * x + y * y)
+
+
+@njit(cache=True)
+def apply_forces(
+    qpos, qvel, ctrl, qfrc, dt, qadr, dadr, rudder_q, act,
+    command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho,
+):  # fmt: skip
+    """One step's actuator moves and external wrenches, written into MuJoCo's buffers.
+
+    Parameters
+    ----------
+    qpos, qvel, ctrl, qfrc : ndarray
+        Views of ``mjData.qpos``, ``qvel``, ``ctrl`` and ``qfrc_applied``.
+    dt : float
+        Physics time step [s].
+    qadr, dadr, rudder_q : ndarray of int, shape (n,)
+        Per vehicle: root joint qpos and dof address, rudder qpos address.
+    act : ndarray of int, shape (n, 2)
+        Rudder and battery actuator ids.
+    command, setpoint, rate : ndarray, shape (n, 3)
+        Commands, rate-limited set-points (updated here; the pump column is its state) and rate
+        limits, in the order rudder [rad], battery [m], pump [cc].
+    frozen : ndarray of bool, shape (n, 3)
+        Frozen actuators keep their set-point.
+    dropped, volume : ndarray, shape (n,)
+        Buoyancy of a released drop weight [cc]; displaced volume at zero pump [m^3].
+    current : ndarray, shape (n, 2)
+        Current at each vehicle (east, north) [m/s].
+    params : ndarray, shape (n, k)
+        :func:`~uuvsim.hydrodynamics.packed_parameters` of each vehicle's model.
+    radius : ndarray, shape (n,)
+        Hull radius, for the immersed fraction at the surface [m].
+    rho : float
+        Water density [kg/m^3].
+    """
+    v_body, omega, g_body = np.empty(3), np.empty(3), np.empty(3)
+    wrench, rot = np.empty(6), np.empty((3, 3))
+    for i in range(qadr.shape[0]):
+        for j in range(3):
+            if not frozen[i, j]:
+                step = min(max(command[i, j] - setpoint[i, j], -rate[i, j] * dt), rate[i, j] * dt)
+                setpoint[i, j] += step
+        ctrl[act[i, 0]] = setpoint[i, 0]
+        ctrl[act[i, 1]] = setpoint[i, 1]
+        a, d = qadr[i], dadr[i]
+        _rotation_into(qpos, a, rot)
+        rel = (qvel[d] - current[i, 0], qvel[d + 1] - current[i, 1], qvel[d + 2])
+        for j in range(3):
+            v_body[j] = rot[0, j] * rel[0] + rot[1, j] * rel[1] + rot[2, j] * rel[2]
+            omega[j] = qvel[d + 3 + j]
+            g_body[j] = -rot[2, j]  # world -z in the body frame
+        wet = min(max(0.5 - qpos[a + 2] / (2.0 * radius[i]), 0.0), 1.0)
+        pump = (setpoint[i, 2] + dropped[i]) * CC
+        wrench_one(
+            params[i], v_body, omega, qpos[rudder_q[i]], pump, g_body, volume[i], wet, rho, wrench
+        )
+        # As generalised forces of the free joint: its translational dofs take the force in the
+        # world frame, its rotational dofs the torque about the body origin (the CB) in the body
+        # frame, which is what wrench_one gives. (Cheaper than xfrc_applied's Jacobians.)
+        for j in range(3):
+            qfrc[d + j] = rot[j, 0] * wrench[0] + rot[j, 1] * wrench[1] + rot[j, 2] * wrench[2]
+            qfrc[d + 3 + j] = wrench[3 + j]
+
+
+@intrinsic
+def _call_mj_step(typingctx, function_address, model_address, data_address):
+    """Call ``mj_step`` at ``function_address``: an address as an argument keeps it cacheable."""
+    signature = types.void(types.intp, types.intp, types.intp)
+
+    def codegen(context, builder, sig, args):
+        function, model, data = args
+        pointer = ir.IntType(8).as_pointer()
+        kind = ir.FunctionType(ir.VoidType(), [pointer, pointer])
+        mj_step = builder.inttoptr(function, kind.as_pointer())
+        builder.call(mj_step, [builder.inttoptr(model, pointer), builder.inttoptr(data, pointer)])
+        return context.get_dummy_value()
+
+    return signature, codegen
+
+
+@njit(cache=True)
+def advance_steps(
+    mj_step_address, model_address, data_address, steps,
+    qpos, qvel, ctrl, qfrc, dt, qadr, dadr, rudder_q, act,
+    command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho,
+):  # fmt: skip
+    """``steps`` physics steps, each :func:`apply_forces` then ``mj_step``, in compiled code.
+
+    ``mj_step_address`` is :data:`MJ_STEP_ADDRESS`; ``model_address`` and ``data_address`` are
+    the plant's ``mjModel*`` and ``mjData*``; the other arguments are those of
+    :func:`apply_forces`.
+    """
+    for _ in range(steps):
+        apply_forces(
+            qpos, qvel, ctrl, qfrc, dt, qadr, dadr, rudder_q, act,
+            command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho,
+        )  # fmt: skip
+        _call_mj_step(mj_step_address, model_address, data_address)
+
+
+@njit(cache=True)
+def rotations(qpos, qadr):
+    """Positions (n, 3) and body-to-world rotations (n, 3, 3) of the vehicles' free joints."""
+    n = qadr.shape[0]
+    pos, rot = np.empty((n, 3)), np.empty((n, 3, 3))
+    for i in range(n):
+        for j in range(3):
+            pos[i, j] = qpos[qadr[i] + j]
+        _rotation_into(qpos, qadr[i], rot[i])
+    return pos, rot
+
+
+#: Entries of :func:`flight_data`, in order.
+FLIGHT_FIELDS = (
+    "depth", "pitch", "heading", "yaw_rate", "speed_through_water",
+    "water_x", "water_y", "water_z", "ground_x", "ground_y",
+    "current_x", "current_y", "rudder", "battery", "pump_cc",
+)  # fmt: skip
+
+
+@njit(cache=True)
+def flight_data(qpos, qvel, a, d, rudder_q, battery_q, current, pump_cc, out):
+    """What LOWCTRL flies on, of the vehicle at qpos address ``a`` and dof address ``d``.
+
+    Written to ``out`` in the order of :data:`FLIGHT_FIELDS` (SI units, angles in rad, depth
+    positive down; velocities world frame, "water" relative to the ``current`` (east, north)).
+    """
+    rot = np.empty((3, 3))
+    _rotation_into(qpos, a, rot)
+    wx, wy, wz = qvel[d] - current[0], qvel[d + 1] - current[1], qvel[d + 2]
+    om0, om1, om2 = qvel[d + 3], qvel[d + 4], qvel[d + 5]
+    out[0] = -qpos[a + 2]
+    out[1] = np.arcsin(min(max(rot[2, 0], -1.0), 1.0))
+    out[2] = np.arctan2(rot[1, 0], rot[0, 0])
+    out[3] = rot[2, 0] * om0 + rot[2, 1] * om1 + rot[2, 2] * om2
+    out[4] = np.sqrt(wx * wx + wy * wy + wz * wz)
+    out[5], out[6], out[7] = wx, wy, wz
+    out[8], out[9] = qvel[d], qvel[d + 1]
+    out[10], out[11] = current[0], current[1]
+    out[12], out[13], out[14] = qpos[rudder_q], qpos[battery_q], pump_cc
