@@ -39,7 +39,6 @@ from pathlib import Path
 
 import casadi as ca
 import numpy as np
-from scipy.optimize import nnls
 
 log = logging.getLogger(__name__)
 
@@ -50,7 +49,6 @@ ACCEPT_PRIMAL = 1e-7
 ACCEPT_DUAL = 1e-6
 ACCEPT_COMPLEMENTARITY = 1e-6
 _BIG = 1e20  # stands in for an infinite bound in the complementarity check
-ACTIVE_TOL = 1e-7  # a bound this close counts as active when multipliers are re-estimated
 
 
 def cache_dir() -> Path:
@@ -178,7 +176,6 @@ class CompiledSqp:
         with _quiet_stdout:  # qpOASES prints its licence banner when a QP memory is created
             self._sqp = ca.nlpsol(f"{name}_sqp", "sqpmethod", oracle, opts)
         self._check = fn[f"{name}_check"]
-        self._jac_fg = fn[f"{name}_jac_fg"]
         self._free, self._kept = free, kept
         # Bound numpy buffers: a call costs microseconds instead of CasADi's argument conversion
         nr, nk = len(free), len(kept)
@@ -227,43 +224,6 @@ class CompiledSqp:
         optimal = pr <= ACCEPT_PRIMAL and du <= ACCEPT_DUAL and co <= ACCEPT_COMPLEMENTARITY
         return optimal and not failed, failed, (pr, du, co)
 
-    def _certify(self, xr: np.ndarray, p: np.ndarray) -> bool:
-        """Whether ``xr`` is a KKT point: non-negative multipliers on the active bounds only.
-
-        The SQP method may stop at the optimum with multipliers that do not fit it (a wrong-
-        signed multiplier on an inactive constraint, where constraint gradients are dependent).
-        The least-squares multipliers of the active set, signs enforced (``scipy.optimize.nnls``),
-        settle whether the point is stationary. On success they replace the method's, for the
-        next warm start.
-        """
-        _, grad, g, jac = (np.asarray(v) for v in self._jac_fg(xr, p))
-        grad, g = grad.ravel(), g.ravel()
-        columns, owners = [], []  # owner: (is_constraint, index, sign of the multiplier)
-        tol = ACTIVE_TOL
-        for is_g, val, lo, hi, rows in (
-            (True, g, self._in["lbg"], self._in["ubg"], jac),
-            (False, xr, self._in["lbx"], self._in["ubx"], np.eye(len(xr))),
-        ):
-            for i in range(len(val)):
-                if np.isfinite(hi[i]) and hi[i] - val[i] <= tol:
-                    columns.append(rows[i])
-                    owners.append((is_g, i, 1.0))
-                if np.isfinite(lo[i]) and val[i] - lo[i] <= tol:
-                    columns.append(-rows[i])
-                    owners.append((is_g, i, -1.0))
-        if columns:
-            mu, _ = nnls(np.array(columns).T, -grad)
-            residual = grad + np.array(columns).T @ mu
-        else:
-            mu, residual = np.zeros(0), grad
-        if np.max(np.abs(residual), initial=0.0) > ACCEPT_DUAL:
-            return False
-        lam_g, lam_x = np.zeros_like(self._res["lam_g"]), np.zeros_like(self._res["lam_x"])
-        for (is_g, i, sign), m in zip(owners, mu, strict=True):
-            (lam_g if is_g else lam_x)[i] += sign * m
-        self._res["lam_g"][:], self._res["lam_x"][:] = lam_g, lam_x
-        return True
-
     def solve(
         self,
         x0: np.ndarray,
@@ -302,9 +262,6 @@ class CompiledSqp:
             self._in["lam_x0"][:] = 0.0
             self._in["lam_g0"][:] = 0.0
             optimal, failed, (pr, du, co) = self._run_sqp()
-        if not optimal and pr <= ACCEPT_PRIMAL:
-            # A feasible point whose multipliers fail the check: look for valid ones.
-            optimal = self._certify(self._res["x"], self._in["p"])
         x, f = self._check_out[0].copy(), float(self._check_out[1][0])
         if optimal:
             extras = [

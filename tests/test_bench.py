@@ -12,6 +12,7 @@ def test_bench_json_structure_on_a_tiny_configuration():
         paper_runs=1,
         scaling_sizes=(2, 3),
         scaling_samples=4,
+        scaling_runs=2,
         mujoco_samples=1,
     )
     report = json.loads(json.dumps(run_bench(config)))
@@ -23,9 +24,12 @@ def test_bench_json_structure_on_a_tiny_configuration():
     mj = report["mujoco"]
     assert set(mj) >= {"raw_steps_per_s", "full_steps_per_s", "ratio"}
     assert mj["steps"] == 600  # one 30 s sample at 0.05 s
+    assert mj["raw_contacts"] == 0  # the raw steps are of gliders in open water, like the mission
     assert abs(mj["ratio"] - mj["full_steps_per_s"] / mj["raw_steps_per_s"]) < 1e-12
     assert [row["n"] for row in report["scaling"]] == [2, 3]
     for row in report["scaling"]:
         assert row["per_agent_ms"] > 0 and row["total_s"] > 0
+        assert len(row["runs_per_agent_ms"]) == 2
+        assert min(row["runs_per_agent_ms"]) <= row["per_agent_ms"] <= max(row["runs_per_agent_ms"])
         assert abs(row["per_agent_ms"] * row["n"] * row["samples"] / 1e3 - row["total_s"]) < 1e-9
     assert "Scaling" in format_table(report)

@@ -108,25 +108,3 @@ def test_a_damaged_cache_entry_is_built_again(tmp_path, monkeypatch):
     libraries[0].write_bytes(b"not a shared library")
     compiled, again = solved()
     assert compiled and again.success and np.allclose(again.x, first.x)
-
-
-def test_kkt_certificate_finds_valid_multipliers_for_dependent_constraints(tmp_path, monkeypatch):
-    # min (x0 - 2)^2 + x1^2 with x0 <= 1 stated twice (dependent constraint gradients) and a
-    # lower bound that is never active: any split of the multiplier over the twins is valid,
-    # a wrong-signed one on the inactive bound is not. The certificate must accept the optimum
-    # (1, 0) with non-negative multipliers, and reject a feasible point that is not optimal.
-    import casadi as ca
-
-    from controllers.compiled_sqp import CompiledSqp
-
-    monkeypatch.setenv("UUVSIM_CACHE", str(tmp_path))
-    x, p = ca.SX.sym("x", 2), ca.SX.sym("p")
-    nlp = {"x": x, "p": p, "f": (x[0] - 2) ** 2 + x[1] ** 2, "g": ca.vertcat(x[0], x[0], x[1])}
-    sqp = CompiledSqp("certify_check", nlp, [-5, -5], [5, 5], [-5, -5, -1], [1, 1, 5])
-    params = np.array([0.0])
-    assert sqp._certify(np.array([1.0, 0.0]), params)
-    lam_g = sqp._res["lam_g"]
-    assert lam_g[0] >= 0 and lam_g[1] >= 0 and lam_g[0] + lam_g[1] == pytest.approx(2.0)
-    assert lam_g[2] == 0.0
-    assert not sqp._certify(np.array([0.5, 0.0]), params)  # feasible, the gradient unbalanced
-    assert not sqp._certify(np.array([1.0, 0.3]), params)

@@ -51,6 +51,7 @@ class BenchConfig:
     paper_samples: int | None = None
     scaling_sizes: tuple[int, ...] = (5, 10, 20, 50)
     scaling_samples: int = 40
+    scaling_runs: int = 3
     scaling_pattern: str = "wedge"
     mujoco_scenario: str = "paper_sect5_mujoco"
     mujoco_samples: int | None = None  # None: the whole mission, faults and surfacing included
@@ -261,32 +262,38 @@ def bench_scaling(config: BenchConfig) -> list[dict]:
     """(d): fleets from a pattern, the fast solver; cost per agent-sample and total wall time.
 
     Both are of the run, set-up (building the agents and their solvers) excluded; ``setup_s``
-    gives it.
+    gives it. Each size is run ``scaling_runs`` times, the sizes taken in turn so that a change
+    in the machine's load falls on all of them, and the medians are reported (the runs too).
     """
     from uuvsim.patterns import pattern_scenario_data
     from uuvsim.scenario import scenario_from_dict
     from uuvsim.simulation import Simulation
 
+    runs = {n: [] for n in config.scaling_sizes}
+    for _ in range(max(config.scaling_runs, 1)):
+        for n in config.scaling_sizes:
+            data = pattern_scenario_data(
+                n, config.scaling_pattern, samples=config.scaling_samples, solver=config.fast_solver
+            )
+            scenario = scenario_from_dict(data, f"<bench scaling n={n}>")
+            t0 = time.perf_counter()
+            sim = Simulation(scenario)  # builds (and on a new machine compiles) the solvers
+            setup = time.perf_counter() - t0
+            t0 = time.perf_counter()
+            result = sim.run()
+            runs[n].append((time.perf_counter() - t0, setup, result.record.samples))
     rows = []
-    for n in config.scaling_sizes:
-        data = pattern_scenario_data(
-            n, config.scaling_pattern, samples=config.scaling_samples, solver=config.fast_solver
-        )
-        scenario = scenario_from_dict(data, f"<bench scaling n={n}>")
-        t0 = time.perf_counter()
-        sim = Simulation(scenario)  # builds (and on a new machine compiles) the solvers
-        setup = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        result = sim.run()
-        total = time.perf_counter() - t0
-        samples = result.record.samples
+    for n, measured in runs.items():
+        total, setup, samples = (np.array(v) for v in zip(*measured, strict=True))
+        per_agent = 1e3 * total / (n * samples)
         rows.append(
             {
                 "n": n,
-                "per_agent_ms": 1e3 * total / (n * samples),
-                "total_s": total,
-                "setup_s": setup,
-                "samples": samples,
+                "per_agent_ms": float(np.median(per_agent)),
+                "total_s": float(np.median(total)),
+                "setup_s": float(np.median(setup)),
+                "samples": int(samples[0]),
+                "runs_per_agent_ms": per_agent.tolist(),
             }
         )
     return rows

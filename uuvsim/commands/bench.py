@@ -15,7 +15,12 @@ def add_arguments(parser) -> None:
         default="5,10,20,50",
         help="fleet sizes for the scaling figures (default 5,10,20,50)",
     )
-    parser.add_argument("--runs", type=int, default=3, help="runs of the paper scenario (median)")
+    parser.add_argument(
+        "--runs",
+        type=int,
+        default=3,
+        help="runs of the paper scenario and of each fleet size (medians)",
+    )
     parser.add_argument(
         "--scaling-samples", type=int, default=40, help="samples per scaling run (default 40)"
     )
@@ -35,7 +40,10 @@ def run(args) -> int:
     if not sizes or min(sizes) < 1 or args.runs < 1 or args.scaling_samples < 1:
         raise UserError("--sizes, --runs and --scaling-samples: expected positive integers")
     config = BenchConfig(
-        paper_runs=args.runs, scaling_sizes=sizes, scaling_samples=args.scaling_samples
+        paper_runs=args.runs,
+        scaling_sizes=sizes,
+        scaling_samples=args.scaling_samples,
+        scaling_runs=args.runs,
     )
     report = run_bench(config)
     print(json.dumps(report, indent=1) if args.json else format_table(report))
