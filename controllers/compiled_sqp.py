@@ -19,9 +19,11 @@ This backend removes both:
   close to the new ones, and the SQP method then needs a few iterations instead of about ten.
 
 Success is decided from the result: the KKT residuals (primal feasibility, stationarity,
-complementarity with the right multiplier signs) must be small. A solve that fails this check is
-re-solved by IPOPT from the same initial guess, and the outcome of that solve is what the caller
-sees.
+complementarity with the right multiplier signs) must be small. A run that fails this check is
+run once more from the point where it stopped, with no multipliers (a stalled line search or
+multipliers gone astray usually end there in a few iterations); if that fails too, the problem
+is re-solved by IPOPT from the caller's initial guess, and the outcome of that solve is what the
+caller sees.
 """
 
 from __future__ import annotations
@@ -215,7 +217,11 @@ class CompiledSqp:
         self._rescue = ca.nlpsol(f"{name}_rescue", "ipopt", nlp, rescue)
 
     def _run_sqp(self) -> tuple[bool, bool, tuple[float, float, float]]:
-        """Run the SQP method on the bound inputs; (passes the KKT check, error flag, residuals)."""
+        """Run the SQP method on the bound inputs.
+
+        Returns ``(accepted, error flag, (primal, dual, complementarity residuals))``; accepted
+        means the KKT check passed and the method raised no error flag.
+        """
         with _quiet_stdout:
             self._sqp_eval()
         failed = self._sqp_buffer.ret() != 0
@@ -253,15 +259,17 @@ class CompiledSqp:
         self._in["p"][:] = p
         self._in["lam_x0"][:] = 0.0 if lam_x0 is None else np.asarray(lam_x0)[self._free]
         self._in["lam_g0"][:] = 0.0 if lam_g0 is None else np.asarray(lam_g0)[self._kept]
-        optimal, failed, (pr, du, co) = self._run_sqp()
-        if not optimal:
+        optimal, failed, residuals = self._run_sqp()
+        reasons = [_rejection(failed, residuals)]
+        if not optimal and np.all(np.isfinite(self._res["x"])):
             # Polish: start again from where the method stopped, with no multipliers. A stall of
             # the line search, or multipliers gone astray, usually end in a few iterations here,
             # about a tenth of what the IPOPT rescue costs.
             self._in["x0"][:] = self._res["x"]
             self._in["lam_x0"][:] = 0.0
             self._in["lam_g0"][:] = 0.0
-            optimal, failed, (pr, du, co) = self._run_sqp()
+            optimal, failed, residuals = self._run_sqp()
+            reasons.append(_rejection(failed, residuals))
         x, f = self._check_out[0].copy(), float(self._check_out[1][0])
         if optimal:
             extras = [
@@ -277,12 +285,11 @@ class CompiledSqp:
         extras = []
         if self._extras_of is not None:
             extras = [np.asarray(e) for e in self._extras_of.call([x, p])]
-        reason = "error flag" if failed else f"kkt {pr:.1e}/{du:.1e}/{co:.1e}"
         return SolveOutcome(
             x,
             float(out["f"]),
             bool(stats["success"]),
-            f"sqp rejected ({reason}); ipopt: {stats['return_status']}",
+            f"sqp rejected ({', then '.join(reasons)}); ipopt: {stats['return_status']}",
             extras,
             np.asarray(out["lam_x"]).ravel(),
             np.asarray(out["lam_g"]).ravel(),
@@ -376,6 +383,12 @@ class _QuietStdout:
 _quiet_stdout = _QuietStdout()
 
 
+def _rejection(failed: bool, residuals: tuple[float, float, float]) -> str:
+    """Why an SQP run was not accepted, for the status."""
+    pr, du, co = residuals
+    return "error flag" if failed else f"kkt {pr:.1e}/{du:.1e}/{co:.1e}"
+
+
 def _finite_bounds(lo, hi):
     """Bounds as CasADi constants with infinities replaced by a large number."""
     lo_b = ca.DM(np.where(np.isfinite(lo), lo, -_BIG))
@@ -395,9 +408,9 @@ def _kkt_residuals(f, g, x, lam_g, lam_x, lbx, ubx, lbg, ubg):
             continue
         lo_b, hi_b = _finite_bounds(lo, hi)
         viol = ca.fmax(ca.fmax(lo_b - val, val - hi_b), 0)
-        # A positive multiplier belongs to the upper bound, a negative one to the lower bound;
-        # against an infinite bound its size itself is the error (times a stand-in for infinity,
-        # a wrong-signed 1e-20 would reject an optimal point).
+        # A positive multiplier belongs to the upper bound, a negative one to the lower bound.
+        # Against an infinite bound a multiplier of that sign is itself the error: multiplied by
+        # a large stand-in for the distance to infinity, any tiny one would fail the check.
         gap_hi = ca.if_else(ca.DM(np.isfinite(hi).astype(float)), hi_b - val, 1.0)
         gap_lo = ca.if_else(ca.DM(np.isfinite(lo).astype(float)), val - lo_b, 1.0)
         comp = ca.fmax(lam, 0) * gap_hi + ca.fmax(-lam, 0) * gap_lo

@@ -9,7 +9,8 @@ costs would otherwise exceed the physics.
 
 State and gains are one-element NumPy record arrays (:data:`STATE`, :data:`GAINS`), so both
 Python and the compiled code read them by field name. Flight data follow
-:data:`uuvsim.plant.mujoco_kernels.FLIGHT_FIELDS`.
+:data:`uuvsim.plant.mujoco_kernels.FLIGHT_FIELDS`. The Numba cache is dropped when the modules
+whose code or constants the tick compiles in change (:mod:`uuvsim.compiled`).
 """
 
 from __future__ import annotations
@@ -17,7 +18,11 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from uuvsim import glide
+from uuvsim.compiled import drop_stale
 from uuvsim.glide import pitch_pid
+from uuvsim.plant import mujoco_kernels
+from uuvsim.plant.mujoco_kernels import FLIGHT_FIELDS
 
 MIN_SPEED = 0.05  # m/s, below this the speed schedule and the rudder feed-forward saturate
 CURRENT_TAU = 60.0  # s, time constant of the low-pass current estimate
@@ -29,9 +34,14 @@ PITCH_OFF = np.radians(5.0)  # rad, pitch error beyond which the speed loop does
 MODES = ("dive", "climb", "surface", "surfaced")
 DIVE, CLIMB, SURFACE, SURFACED = range(4)
 
-# Flight data entries (uuvsim.plant.mujoco_kernels.FLIGHT_FIELDS).
+# Where the flight data has each entry.
 (DEPTH, PITCH, HEADING, YAW_RATE, SPEED, WATER_X, WATER_Y, WATER_Z, GROUND_X, GROUND_Y,
- CURRENT_X, CURRENT_Y, RUDDER, BATTERY, PUMP_CC) = range(15)  # fmt: skip
+ CURRENT_X, CURRENT_Y, RUDDER, BATTERY, PUMP_CC) = (
+    FLIGHT_FIELDS.index(name)
+    for name in ("depth", "pitch", "heading", "yaw_rate", "speed_through_water", "water_x",
+                 "water_y", "water_z", "ground_x", "ground_y", "current_x", "current_y",
+                 "rudder", "battery", "pump_cc")
+)  # fmt: skip
 
 #: What LOWCTRL remembers between samples.
 STATE = np.dtype(
@@ -217,3 +227,6 @@ def tick(state, gains, f, dt, out):
     s.cmd_pump = _limited(s.cmd_pump, pump, g.lo_pump, g.hi_pump, g.rate_pump, dt)
     s.ref_t += dt
     out[0], out[1], out[2] = s.cmd_rudder, s.cmd_battery, s.cmd_pump
+
+
+drop_stale(tick, __file__, [glide.__file__, mujoco_kernels.__file__])

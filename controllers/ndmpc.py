@@ -196,10 +196,12 @@ class NdmpcProblem:
             prev_u = u
         # (22): the first move keeps the safety distance from where each neighbour is now, which
         # covers any move the neighbour makes meanwhile (a hard constraint; for a neighbour that is
-        # already closer, the first move may not bring it closer still, so the problem stays
-        # feasible). Beyond the first move the neighbours are predicted with their broadcast plans
-        # and the same distance is kept softly (an exact L1 penalty), so that the plan steers round
-        # a stopped vehicle instead of running into (22) again at every sample.
+        # already closer, the first move may not bring it closer still, which is feasible unless
+        # the vehicle cannot stop and the neighbour is ahead: solve() finds that case from the
+        # bounds and reports it without a solve). Beyond the first move the neighbours are
+        # predicted with their broadcast plans and the same distance is kept softly (an exact L1
+        # penalty), so that the plan steers round a stopped vehicle instead of running into (22)
+        # again at every sample.
         safety = s.safety_distance
         shortfall = []  # per neighbour, the slack its later-step clearances need
         for j in range(m):
@@ -374,22 +376,35 @@ class NdmpcProblem:
         return r
 
     def _first_move_clearance(self, nb: np.ndarray, u_last: np.ndarray):
-        """Squared distances (22) asks the first move to keep, and whether it can keep each one.
+        """Squared distances (22) asks the first move to keep, and why no first move can.
 
         The safety distance, or for a neighbour already closer its present distance (the move
         may not bring it closer). A vehicle that cannot stop cannot keep a neighbour dead ahead
         at its present distance: the problem is infeasible then, which the corner of the
         admissible (v, s) box farthest from the neighbour shows without a solve. (Neighbours
         are judged one at a time: the check finds most infeasible problems, not all.)
+
+        Returns
+        -------
+        clearance : ndarray (m,)
+            Squared distance per neighbour.
+        infeasible : str
+            Empty if some admissible first move keeps each neighbour's clearance taken alone,
+            else why none does.
         """
         s = self.settings
         now = np.sum(nb[:, :2] ** 2, axis=1)
         clearance = np.minimum(s.safety_distance**2, now * (1.0 - 1e-9) ** 2)
-        lo = np.maximum(s.lower, u_last - s.max_increment)[:2]
-        hi = np.minimum(s.upper, u_last + s.max_increment)[:2]
+        lo = np.maximum(s.lower, u_last - s.max_increment)
+        hi = np.minimum(s.upper, u_last + s.max_increment)
+        if np.any(lo > hi):
+            return clearance, "the last control is farther from the bounds than one increment"
+        lo, hi = lo[:2], hi[:2]
         far = np.where(np.abs(nb[:, :2] - lo) >= np.abs(nb[:, :2] - hi), lo, hi)
         best = np.sum((nb[:, :2] - far) ** 2, axis=1)
-        return clearance, bool(np.all(best >= clearance))
+        if np.any(best < clearance):
+            return clearance, "no admissible first move keeps (22) for a neighbour"
+        return clearance, ""
 
     def solve(
         self,
@@ -451,7 +466,8 @@ class NdmpcProblem:
                 nbu[: len(order)] = np.asarray(neighbour_plans, float)[order]
             given = np.ones(len(neighbours)) if neighbour_trust is None else neighbour_trust
             trust[: len(order)] = np.asarray(given, float)[order]
-        first_move, feasible = self._first_move_clearance(nb, u_last)
+        t0 = time.perf_counter()
+        first_move, infeasible = self._first_move_clearance(nb, u_last)
         params = np.concatenate(
             [
                 d,
@@ -469,16 +485,16 @@ class NdmpcProblem:
         if warm_start is None:
             warm_start = np.vstack([prev_plan[1:], prev_plan[-1:]])
         x0 = np.clip(warm_start.ravel(), self._lbx[: 3 * p], self._ubx[: 3 * p])
-        if not feasible:  # (22) cannot hold: a failed solve, found without a solver's effort
+        if infeasible:  # a failed solve, found without a solver's effort
             plan = x0.reshape(p, 3)
             return NdmpcSolution(
                 plan=plan,
                 prediction=self.predict(d, plan, leader_plan),
                 cost=np.inf,
                 success=False,
-                status="infeasible: no admissible first move keeps (22) for a neighbour",
+                status=f"infeasible: {infeasible}",
                 stability_violation=0.0,
-                solve_ms=0.0,
+                solve_ms=1e3 * (time.perf_counter() - t0),
             )
         slacks = np.asarray(self._slacks_at(x0.reshape(p, 3).T, params)).ravel()
         x0 = np.append(x0, np.clip(slacks, self._lbx[3 * p :], self._ubx[3 * p :]))

@@ -24,6 +24,29 @@ def test_prediction_reuse_during_a_short_silence():
     np.testing.assert_allclose(kn.predicted_controls(2, 25), np.tile(cruise, (5, 1)))
 
 
+def test_gossip_keeps_the_newest_sample_heard_of_each_vehicle():
+    # V1 hears V2 and V3 directly; V2 says it heard V4 at 12, V3 says 15: V1 takes 15 for V4,
+    # and an older claim about V2 itself (from V3) does not lower what V1 heard from V2.
+    kn = FleetKnowledge(n_vehicles=4, horizon=5)
+
+    def heard(*samples):
+        vector = np.array(samples, np.int64)
+        vector.flags.writeable = False
+        return vector
+
+    kn.absorb(
+        [
+            Prediction(2, 20, plan_from(20), heard(19, 19, 18, 12)),
+            Prediction(3, 20, plan_from(20), heard(19, 10, 19, 15)),
+        ]
+    )
+    assert kn.last_heard == {2: 20, 3: 20, 4: 15, 1: 19}
+    np.testing.assert_array_equal(kn.heard_vector(), [19, 20, 20, 15])
+    assert not kn.heard_vector().flags.writeable  # broadcast as is, never changed in place
+    kn.absorb([Prediction(4, 21, plan_from(21), heard(20, 20, 20, 20))])
+    assert kn.last_heard[4] == 21 and kn.last_heard[1] == 20
+
+
 def test_a_vehicle_in_fault_is_predicted_stopped_until_it_recovers():
     kn = FleetKnowledge(n_vehicles=3, horizon=5)
     kn.absorb([Prediction(1, 54, plan_from(54))])

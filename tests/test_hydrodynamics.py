@@ -129,3 +129,14 @@ def test_steady_glide_solves_its_own_equations():
     assert steady_glide(SLOCUM, 0.45, 400e-6).speed == pytest.approx(
         steady_glide(SLOCUM, 0.45, 100e-6).speed * 2
     )
+
+
+def test_packed_parameters_are_where_their_names_say():
+    from uuvsim.hydrodynamics import PACKED_FIELDS, packed_parameters
+
+    packed = dict(zip(PACKED_FIELDS, packed_parameters(SLOCUM), strict=True))
+    assert packed["fin_area"] == SLOCUM.fin_area
+    assert packed["rudder_effectiveness"] == SLOCUM.rudder_effectiveness
+    assert (packed["pump_x"], packed["pump_z"]) == (SLOCUM.pump_pos[0], SLOCUM.pump_pos[2])
+    assert packed["extra_mass_z"] == SLOCUM.added_mass[2] - SLOCUM.added_mass[0]
+    assert packed["wing_lift_slope"] == SLOCUM.wing_lift_slope

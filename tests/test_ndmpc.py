@@ -91,7 +91,7 @@ def test_a_first_move_that_cannot_keep_22_is_reported_infeasible_without_a_solve
     assert np.hypot(*ahead[0, :2]) < moving.safety_distance
     blocked = mpc.solve(*args, u_last=np.array([0.2, 0, 0]), neighbours=ahead)
     assert not blocked.success and blocked.status.startswith("infeasible")
-    assert blocked.solve_ms == 0.0
+    assert blocked.solve_ms < 5.0  # the check's time, no solver's
     free = mpc.solve(*args, u_last=np.array([0.2, 0, 0]), neighbours=abeam)
     assert free.success, free.status
     assert np.hypot(*(abeam[0, :2] - free.plan[0, :2])) >= 0.7 - 1e-6

@@ -123,17 +123,15 @@ class GliderHydro:
 SLOCUM = GliderHydro()
 
 
-def immersion(z: np.ndarray, radius: float) -> np.ndarray:
+@njit(cache=True)
+def wet_fraction(z: float, radius: float) -> float:
     """Immersed fraction of a hull whose axis is at height ``z`` [m, 0 at the sea surface]."""
-    return np.clip(0.5 - np.asarray(z) / (2 * radius), 0.0, 1.0)
+    return min(max(0.5 - z / (2.0 * radius), 0.0), 1.0)
 
 
-def cross(a, b):
-    """Cross product of 3-vectors along the last axis (faster than ``np.cross`` for small n)."""
-    a, b = np.asarray(a), np.asarray(b)
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+def immersion(z: np.ndarray, radius: float) -> np.ndarray:
+    """:func:`wet_fraction` of each height in ``z``."""
+    return np.vectorize(wet_fraction, otypes=[float])(z, radius)
 
 
 def packed_parameters(p: GliderHydro) -> np.ndarray:
@@ -157,6 +155,17 @@ PACKED_FIELDS = (
     "wing_x", "wing_y", "wing_z", "fin_area", "fin_lift_slope", "fin_induced_drag",
     "fin_x", "fin_y", "fin_z", "rudder_effectiveness", "pump_x", "pump_y", "pump_z",
     "extra_mass_x", "extra_mass_y", "extra_mass_z",
+)  # fmt: skip
+# Where wrench_one finds them (named, so that the two lists above cannot drift apart silently).
+_AREA, _CD0, _HULL_LIFT, _HULL_INDUCED, _WING_LIFT, _WING_INDUCED, _WING = (
+    PACKED_FIELDS.index(name)
+    for name in ("area", "cd0", "hull_lift_slope", "hull_induced_drag", "wing_lift_slope",
+                 "wing_induced_drag", "wing_x")
+)  # fmt: skip
+_FIN_AREA, _FIN_LIFT, _FIN_INDUCED, _FIN, _RUDDER_EFF, _PUMP, _EXTRA_MASS = (
+    PACKED_FIELDS.index(name)
+    for name in ("fin_area", "fin_lift_slope", "fin_induced_drag", "fin_x",
+                 "rudder_effectiveness", "pump_x", "extra_mass_x")
 )  # fmt: skip
 
 
@@ -193,8 +202,12 @@ def wrench_one(p, v, om, rudder, pump_volume, g, displaced_volume, wet, rho, out
     The compiled kernel behind :func:`body_wrench` and the MuJoCo plant; ``p`` is
     :func:`packed_parameters`, the other arguments are one row of :func:`body_wrench`'s.
     """
-    area, cd0, a_h, cdi_h, a_w, cdi_w = p[0], p[1], p[2], p[3], p[4], p[5]
-    fin_area, a_f, cdi_f = p[9], p[10], p[11]
+    area, cd0, a_h, cdi_h = p[_AREA], p[_CD0], p[_HULL_LIFT], p[_HULL_INDUCED]
+    a_w, cdi_w = p[_WING_LIFT], p[_WING_INDUCED]
+    fin_area, a_f, cdi_f = p[_FIN_AREA], p[_FIN_LIFT], p[_FIN_INDUCED]
+    wx, wy, wz = p[_WING], p[_WING + 1], p[_WING + 2]
+    fx, fy, fz = p[_FIN], p[_FIN + 1], p[_FIN + 2]
+    px, py, pz = p[_PUMP], p[_PUMP + 1], p[_PUMP + 2]
     # Hull: axisymmetric, lift from the crossflow, parasitic drag plus its induced drag.
     h0, h1, h2, q = _flow(v, om, 0.0, 0.0, 0.0, rho, wet)
     c = h0  # cosine of the total incidence
@@ -203,16 +216,17 @@ def wrench_one(p, v, om, rudder, pump_volume, g, displaced_volume, wet, rho, out
     f1 = lift * (0.0 - c * h1) - drag * h1
     f2 = lift * (0.0 - c * h2) - drag * h2
     # Wings: a thin surface with normal z at the wing aerodynamic centre.
-    h0, h1, h2, q = _flow(v, om, p[6], p[7], p[8], rho, wet)
+    h0, h1, h2, q = _flow(v, om, wx, wy, wz, rho, wet)
     w0, w1, w2 = _surface(q * area, h0, h1, h2, 0.0, 0.0, 1.0, a_w, cdi_w)
     # Fin and rudder: normal y turned by the effective rudder incidence (hinge axis -z).
-    delta = p[15] * rudder
-    h0, h1, h2, q = _flow(v, om, p[12], p[13], p[14], rho, wet)
+    delta = p[_RUDDER_EFF] * rudder
+    h0, h1, h2, q = _flow(v, om, fx, fy, fz, rho, wet)
     n0, n1 = np.sin(delta), np.cos(delta)
     r0, r1, r2 = _surface(q * fin_area, h0, h1, h2, n0, n1, 0.0, a_f, cdi_f)
     # Velocity part of the anisotropic added mass (Kirchhoff): the isotropic surge value is in
     # MuJoCo's armature, the remainder gives the Munk moment P x v and coupling force P x omega.
-    m0, m1, m2 = p[19] * v[0] * wet, p[20] * v[1] * wet, p[21] * v[2] * wet
+    e = _EXTRA_MASS
+    m0, m1, m2 = p[e] * v[0] * wet, p[e + 1] * v[1] * wet, p[e + 2] * v[2] * wet
     # Buoyancy: the hull's displaced volume at the CB, the pump's volume at the nose bladder.
     hull_b = -rho * GRAVITY * displaced_volume * wet
     pump_b = -rho * GRAVITY * pump_volume * wet
@@ -221,9 +235,9 @@ def wrench_one(p, v, om, rudder, pump_volume, g, displaced_volume, wet, rho, out
     out[0] = f0 + w0 + r0 + hull_b * g[0] + b0 + k0
     out[1] = f1 + w1 + r1 + hull_b * g[1] + b1 + k1
     out[2] = f2 + w2 + r2 + hull_b * g[2] + b2 + k2
-    t = _cross3(p[6], p[7], p[8], w0, w1, w2)
-    u = _cross3(p[12], p[13], p[14], r0, r1, r2)
-    b = _cross3(p[16], p[17], p[18], b0, b1, b2)
+    t = _cross3(wx, wy, wz, w0, w1, w2)
+    u = _cross3(fx, fy, fz, r0, r1, r2)
+    b = _cross3(px, py, pz, b0, b1, b2)
     k = _cross3(m0, m1, m2, v[0], v[1], v[2])
     for j in range(3):
         out[3 + j] = t[j] + u[j] + b[j] + k[j]

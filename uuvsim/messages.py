@@ -13,6 +13,10 @@ import numpy as np
 HEADER_BYTES = 4  # sender id (1), message type (1), sample number (2)
 
 
+_READ_ONLY_EMPTY = np.empty(0, np.int64)
+_READ_ONLY_EMPTY.flags.writeable = False
+
+
 @dataclass(frozen=True)
 class Prediction:
     """An agent's predicted controls u_{k|k} ... u_{k+p-1|k}, broadcast every sample.
@@ -25,7 +29,7 @@ class Prediction:
     sender: int
     k: int
     plan: np.ndarray  # (p, 3), normalised controls
-    heard: np.ndarray = field(default_factory=lambda: np.empty(0, np.int64))  # (n,), read-only
+    heard: np.ndarray = field(default_factory=lambda: _READ_ONLY_EMPTY)  # (n,), never written
 
     def nbytes(self, bytes_per_float: int) -> int:
         """Size on the wire."""

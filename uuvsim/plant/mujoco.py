@@ -3,8 +3,11 @@
 Each vehicle is one copy of its model's MJCF (``models/<model>/<model>.xml``) attached to the
 ocean of ``models/slocum/scene.xml`` under the prefix ``<name>/``. MuJoCo integrates the
 multibody dynamics (``implicitfast``); buoyancy and hydrodynamics come from
-:mod:`uuvsim.hydrodynamics`, computed from each vehicle's velocity relative to the current at
-its own position and applied as external forces before every physics step.
+:mod:`uuvsim.hydrodynamics`, computed from each vehicle's velocity relative to the current and
+applied as generalised forces before every physics step, in compiled code
+(:mod:`uuvsim.plant.mujoco_kernels`). The current at each vehicle is read once per stretch of
+``CURRENT_HOLD_S``, where the vehicle will be half-way through it, so a run depends (very
+slightly: 0.2 mm over a minute) on how :meth:`MujocoPlant.advance` is called.
 
 Command vector of one vehicle (see :attr:`MujocoPlant.command_names`): rudder angle [rad]
 (positive turns to port, i.e. heading increases), battery (moving-mass) position [m] (positive
@@ -40,6 +43,12 @@ ACTUATORS = ("rudder", "battery", "pump")  # order of the command vector
 # The current at each vehicle is read once per stretch of physics steps this long (where the
 # vehicle will be half-way through it) and held: a glider moves ~0.15 m in it.
 CURRENT_HOLD_S = 0.5  # s
+# MuJoCo's warnings that mean the integration blew up (MuJoCo resets the state and goes on).
+UNSTABLE = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+)
 # Emergency drop weight: lead released on ESCAPE, worth this much buoyancy [cc]. It exceeds the
 # pump limit, so even a glider frozen at full dive ballast gains net positive buoyancy and rises.
 DROP_WEIGHT_CC = 750.0  # cc (0.77 kg of lead in sea water)
@@ -221,7 +230,6 @@ class MujocoPlant(Plant):
         self._act = np.array(
             [[m.actuator(f"{v.name}/{a}").id for a in ACTUATORS[:2]] for v in specs]
         )
-        self._ipos = m.body_ipos[self._body].copy()  # hull CoM in body frame
         models = [MODELS[v.model] for v in specs]
         self._rate = np.array([[x.rudder_rate, x.battery_rate, x.pump_rate] for x in models])
         pump = np.array([x.pump_limit for x in models])
@@ -232,24 +240,11 @@ class MujocoPlant(Plant):
         self._frozen = np.zeros((n, 3), bool)
         self._dropped = np.zeros(n)  # cc of buoyancy gained by releasing the drop weight
         self._volume = m.body_subtreemass[self._body] / self.rho  # m^3, neutral at zero pump
-        self._groups = {}
-        for i, v in enumerate(specs):
-            self._groups.setdefault(v.model, []).append(i)
-        self._groups = {k: np.array(g) for k, g in self._groups.items()}
         self._params = np.array([packed_parameters(x.hydro) for x in models])
         self._radius = np.array([x.hydro.hull_radius for x in models])
         self._current_now = np.zeros((n, 2))  # m/s, at each vehicle now (read-outs)
         self._current_stretch = np.zeros((n, 2))  # m/s, held over a stretch of physics steps
-        self._current_key = None  # simulated time _current_now was read at (None: read again)
-        # Views of MuJoCo's buffers (never reallocated) and the per-step constants, in the
-        # order of mujoco_kernels.apply_forces.
-        d = self.data
-        self._buffers = (d.qpos, d.qvel, d.ctrl, d.qfrc_applied, float(m.opt.timestep))
-        self._step_args = (
-            self._qadr, self._dadr, self._rudder_q, self._act,
-            self._command, self._setpoint, self._rate, self._frozen, self._dropped,
-            self._volume, self._current_stretch, self._params, self._radius, self.rho,
-        )  # fmt: skip
+        self._current_key = None  # (time, current field, positions) _current_now was read for
         for i, x in enumerate(models):
             d = self._dadr[i]
             m.dof_armature[d : d + 3] = x.hydro.added_mass[0]  # isotropic part, world frame
@@ -285,7 +280,8 @@ class MujocoPlant(Plant):
             self._steps(stretch)
             steps -= stretch
         d = self.data
-        if not np.isfinite(d.qpos.sum() + d.qvel.sum()):  # a NaN or inf anywhere shows in a sum
+        # a NaN or inf anywhere shows in the sum (so would finite values near 1e308: none occur)
+        if not np.isfinite(d.qpos.sum() + d.qvel.sum()):
             raise SimulationError(f"MuJoCo plant state is not finite at t = {d.time} s")
         self.time = self.data.time
         self._integrate_water_track(dt)
@@ -442,13 +438,18 @@ class MujocoPlant(Plant):
         return mujoco_kernels.rotations(self.data.qpos, self._qadr)
 
     def _current_at_vehicles(self) -> np.ndarray:
-        """The current (n, 2) at each vehicle now; read once per state (kept in _current_now)."""
+        """The current (n, 2) at each vehicle now.
+
+        Read again only when the time, the field or a position has changed: LOWCTRL asks for
+        it once per vehicle and tick.
+        """
         d = self.data
-        if d.time != self._current_key:
-            pos = d.qpos[self._qadr[:, None] + np.arange(3)]
+        pos = d.qpos[self._qadr[:, None] + np.arange(3)]
+        key = self._current_key
+        if key is None or key[0] != d.time or key[1] is not self.current or (key[2] != pos).any():
             cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], d.time)
             self._current_now[:, 0], self._current_now[:, 1] = cu, cv
-            self._current_key = d.time
+            self._current_key = (d.time, self.current, pos)
         return self._current_now
 
     def _steps(self, steps: int) -> None:
@@ -462,16 +463,30 @@ class MujocoPlant(Plant):
         pos = pos + half * d.qvel[self._dadr[:, None] + np.arange(3)]
         cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], d.time + half)
         self._current_stretch[:, 0], self._current_stretch[:, 1] = cu, cv
+        m = self.model
+        # in the order of mujoco_kernels.apply_forces, read afresh (cheap) at every stretch
+        args = (
+            d.qpos, d.qvel, d.ctrl, d.qfrc_applied, float(m.opt.timestep),
+            self._qadr, self._dadr, self._rudder_q, self._act,
+            self._command, self._setpoint, self._rate, self._frozen, self._dropped,
+            self._volume, self._current_stretch, self._params, self._radius, float(self.rho),
+        )  # fmt: skip
         if mujoco_kernels.MJ_STEP_ADDRESS:
             mujoco_kernels.advance_steps(
-                mujoco_kernels.MJ_STEP_ADDRESS,
-                self.model._address,
-                self.data._address,
-                steps,
-                *self._buffers,
-                *self._step_args,
+                mujoco_kernels.MJ_STEP_ADDRESS, m._address, d._address, steps, *args
             )
-            return
-        for _ in range(steps):
-            mujoco_kernels.apply_forces(*self._buffers, *self._step_args)
-            mujoco.mj_step(self.model, self.data)
+        else:
+            for _ in range(steps):
+                mujoco_kernels.apply_forces(*args)
+                mujoco.mj_step(m, d)
+        self._check_warnings()
+
+    def _check_warnings(self) -> None:
+        """Stop on MuJoCo's instability warnings (it would reset the state and go on)."""
+        d = self.data
+        for kind in UNSTABLE:
+            if d.warning[kind].number > 0:
+                raise SimulationError(
+                    f"MuJoCo plant unstable before t = {d.time:.2f} s: {kind.name} "
+                    f"(a NaN or a huge value in the state; try a smaller plant.timestep_s)"
+                )

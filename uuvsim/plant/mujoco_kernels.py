@@ -1,6 +1,6 @@
 """Compiled kernels of the MuJoCo fleet: physics steps with hydrodynamics, and state read-outs.
 
-A glider fleet's ``mj_step`` is cheap (about 20 µs for five gliders), so anything done in Python
+A glider fleet's ``mj_step`` is cheap (about 10 µs for five gliders), so anything done in Python
 between two steps would dominate a run. :func:`advance_steps` is compiled with Numba and does a
 whole stretch of steps: move each actuator toward its command at its rate limit, compute each
 vehicle's wrench (:func:`uuvsim.hydrodynamics.wrench_one`) from its velocity relative to the
@@ -15,6 +15,13 @@ without a round of small NumPy operations per vehicle.
 The arrays passed in are views of the ``mjData`` buffers (``qpos``, ``qvel``, ``ctrl``,
 ``qfrc_applied``), which MuJoCo never reallocates, so the kernels read and write MuJoCo's state
 in place.
+
+Called this way ``mj_step`` bypasses the Python binding: a MuJoCo *error* inside it (none is
+expected of gliders in open water; an arena overflow from thousands of contacts would be one)
+ends the process with MuJoCo's message instead of raising ``mujoco.FatalError``, and MuJoCo's
+*warnings* are printed by MuJoCo; the plant checks the warning counters after every stretch.
+The kernels' Numba cache is dropped when :mod:`uuvsim.hydrodynamics`, whose code they compile
+in, changes (:mod:`uuvsim.compiled`).
 """
 
 from __future__ import annotations
@@ -28,7 +35,9 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-from uuvsim.hydrodynamics import wrench_one
+from uuvsim import hydrodynamics
+from uuvsim.compiled import drop_stale
+from uuvsim.hydrodynamics import wet_fraction, wrench_one
 
 CC = 1e-6  # m^3 per cubic centimetre
 
@@ -119,7 +128,7 @@ def apply_forces(
             v_body[j] = rot[0, j] * rel[0] + rot[1, j] * rel[1] + rot[2, j] * rel[2]
             omega[j] = qvel[d + 3 + j]
             g_body[j] = -rot[2, j]  # world -z in the body frame
-        wet = min(max(0.5 - qpos[a + 2] / (2.0 * radius[i]), 0.0), 1.0)
+        wet = wet_fraction(qpos[a + 2], radius[i])
         pump = (setpoint[i, 2] + dropped[i]) * CC
         wrench_one(
             params[i], v_body, omega, qpos[rudder_q[i]], pump, g_body, volume[i], wet, rho, wrench
@@ -148,7 +157,7 @@ def _call_mj_step(typingctx, function_address, model_address, data_address):
     return signature, codegen
 
 
-@njit(cache=True)
+@njit(cache=True, nogil=True)
 def advance_steps(
     mj_step_address, model_address, data_address, steps,
     qpos, qvel, ctrl, qfrc, dt, qadr, dadr, rudder_q, act,
@@ -208,3 +217,6 @@ def flight_data(qpos, qvel, a, d, rudder_q, battery_q, current, pump_cc, out):
     out[8], out[9] = qvel[d], qvel[d + 1]
     out[10], out[11] = current[0], current[1]
     out[12], out[13], out[14] = qpos[rudder_q], qpos[battery_q], pump_cc
+
+
+drop_stale(apply_forces, __file__, [hydrodynamics.__file__])
