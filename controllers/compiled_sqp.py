@@ -260,7 +260,7 @@ class CompiledSqp:
         self._in["lam_x0"][:] = 0.0 if lam_x0 is None else np.asarray(lam_x0)[self._free]
         self._in["lam_g0"][:] = 0.0 if lam_g0 is None else np.asarray(lam_g0)[self._kept]
         optimal, failed, residuals = self._run_sqp()
-        reasons = [_rejection(failed, residuals)]
+        reasons = [] if optimal else [_rejection(failed, residuals)]
         if not optimal and np.all(np.isfinite(self._res["x"])):
             # Polish: start again from where the method stopped, with no multipliers. A stall of
             # the line search, or multipliers gone astray, usually end in a few iterations here,

@@ -224,6 +224,7 @@ class MujocoPlant(Plant):
         self._body = np.array([m.body(f"{v.name}/glider").id for v in specs])
         root = [jid(i, "root") for i in range(n)]
         self._qadr = m.jnt_qposadr[root]
+        self._pos_index = self._qadr[:, None] + np.arange(3)  # qpos entries of the positions
         self._dadr = m.jnt_dofadr[root]
         self._rudder_q = m.jnt_qposadr[[jid(i, "rudder") for i in range(n)]]
         self._battery_q = m.jnt_qposadr[[jid(i, "battery") for i in range(n)]]
@@ -444,7 +445,7 @@ class MujocoPlant(Plant):
         it once per vehicle and tick.
         """
         d = self.data
-        pos = d.qpos[self._qadr[:, None] + np.arange(3)]
+        pos = d.qpos[self._pos_index]
         key = self._current_key
         if key is None or key[0] != d.time or key[1] is not self.current or (key[2] != pos).any():
             cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], d.time)
@@ -459,8 +460,7 @@ class MujocoPlant(Plant):
         present velocity), and held: second-order accurate in the stretch's length.
         """
         d, half = self.data, 0.5 * steps * self.model.opt.timestep
-        pos = d.qpos[self._qadr[:, None] + np.arange(3)]
-        pos = pos + half * d.qvel[self._dadr[:, None] + np.arange(3)]
+        pos = d.qpos[self._pos_index] + half * d.qvel[self._dadr[:, None] + np.arange(3)]
         cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], d.time + half)
         self._current_stretch[:, 0], self._current_stretch[:, 1] = cu, cv
         m = self.model
