@@ -44,11 +44,18 @@ def settling_samples(
     return None
 
 
-def min_separation(x: np.ndarray, y: np.ndarray) -> float:
-    """Smallest distance between any two vehicles over the run; x, y are (samples, vehicles)."""
+def min_separation(x: np.ndarray, y: np.ndarray, z: np.ndarray | None = None) -> float:
+    """Smallest distance between any two vehicles over the run.
+
+    ``x``, ``y`` (and ``z``, the depth in the same unit, for the distance in 3-D) are
+    (samples, vehicles); a sample where a depth is unknown counts its horizontal distance.
+    """
     dx = x[:, :, None] - x[:, None, :]
     dy = y[:, :, None] - y[:, None, :]
     dist = np.hypot(dx, dy)
+    if z is not None:
+        dz = np.nan_to_num(z[:, :, None] - z[:, None, :])
+        dist = np.hypot(dist, dz)
     n = x.shape[1]
     dist[:, np.arange(n), np.arange(n)] = np.inf
     return float(dist.min()) if n > 1 else float("inf")

@@ -91,6 +91,9 @@ def compute_metrics(result: RunResult) -> dict:
         "formation_tolerance": tol,
         "collision_distance": sc.mpc.collision_distance,
         "min_separation": min_separation(rec.q[:m, :, 0], rec.q[:m, :, 1]),
+        "min_separation_3d": min_separation(
+            rec.q[:m, :, 0], rec.q[:m, :, 1], rec.depth[:m] / result.units.length_m
+        ),
         "initial_settling_samples": settling_samples(errors, mask, 0, tol),
         "max_formation_error_settled": _max_error_after(errors, mask, result),
         "faults": faults,

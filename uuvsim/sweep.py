@@ -152,8 +152,10 @@ def case_metrics(m: dict) -> dict:
         "samples": m["samples"],
         "complete": m.get("complete"),
         "min_separation": m["min_separation"],
+        "min_separation_3d": m["min_separation_3d"],
         "collision_distance": m["collision_distance"],
-        "collision": bool(m["min_separation"] < m["collision_distance"]),
+        # depth counts: a glider passing far below another has not come near it
+        "collision": bool(m["min_separation_3d"] < m["collision_distance"]),
         "initial_settling": m["initial_settling_samples"],
         "reconfigurations": len(recs),
         "reformed": sum(s is not None for s in settling),
@@ -258,6 +260,7 @@ def summarize(rows: list[dict]) -> dict:
     recs = sum(r["reconfigurations"] for r in ok)
     reformed = sum(r["reformed"] for r in ok)
     seps = [r["min_separation"] for r in ok]
+    seps_3d = [r["min_separation_3d"] for r in ok]
     initial = [r["initial_settling"] for r in ok]
     success = [
         r
@@ -284,12 +287,16 @@ def summarize(rows: list[dict]) -> dict:
         "errors": len(rows) - len(ok),
         "success_rate": len(success) / len(rows) if rows else None,
         "collisions": sum(bool(r["collision"]) for r in ok),
+        "horizontal_close_approaches": sum(
+            r["min_separation"] < r["collision_distance"] for r in ok
+        ),
         "reconfigurations": recs,
         "reformation_rate": reformed / recs if recs else None,
         "settling_samples": dist(settle),
         "initial_settling_samples": dist([s for s in initial if s is not None]),
         "initial_formation_reached": sum(s is not None for s in initial),
         "min_separation": dist(seps),
+        "min_separation_3d": dist(seps_3d),
         "solver_failures": sum(r["mpc_failures"] or 0 for r in ok),
         "cases_with_solver_failures": sum(bool(r["mpc_failures"]) for r in ok),
         "disagreements": sum(not r["agreed"] for r in ok),
@@ -326,12 +333,12 @@ def _plot(rows: list[dict], path: Path) -> Path:
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
     axes[0].hist(settle, bins=range(0, max(settle, default=1) + 2), color="tab:blue")
     axes[0].set(xlabel="samples to re-form after a reconfiguration", ylabel="reconfigurations")
-    seps = [r["min_separation"] for r in ok]
+    seps = [r["min_separation_3d"] for r in ok]
     axes[1].hist(seps, bins=30, color="tab:green")
     if ok:
         axes[1].axvline(ok[0]["collision_distance"], color="tab:red", label="collision distance")
         axes[1].legend()
-    axes[1].set(xlabel="minimum separation [formation units]", ylabel="cases")
+    axes[1].set(xlabel="minimum separation in 3-D [formation units]", ylabel="cases")
     fails = [r["mpc_failures"] or 0 for r in ok]
     axes[2].hist(fails, bins=range(0, max(fails, default=1) + 2), color="tab:orange")
     axes[2].set(xlabel="ND-MPC solver failures per case", ylabel="cases")

@@ -86,12 +86,14 @@ def _summary_text(s: dict, out: Path) -> str:
         return "-" if v is None else format(v, spec)
 
     settle = s["settling_samples"] or {}
-    sep = s["min_separation"] or {}
+    sep = s["min_separation_3d"] or {}
+    flat = s["min_separation"] or {}
     lines = [
         f"{s['cases']} cases on {s['backend']} in {s['wall_s']:.1f} s: {s['completed']} completed, "
         f"{s['errors']} errors; success rate {fmt(s['success_rate'])}",
         f"  collisions {s['collisions']}; min separation min {fmt(sep.get('min'))}, "
-        f"median {fmt(sep.get('median'))}",
+        f"median {fmt(sep.get('median'))} (horizontal only: {s['horizontal_close_approaches']} "
+        f"cases closer than the collision distance, min {fmt(flat.get('min'))})",
         f"  {s['reconfigurations']} reconfigurations, re-formation rate "
         f"{fmt(s['reformation_rate'])}; settling median {fmt(settle.get('median'), '.0f')}, "
         f"p90 {fmt(settle.get('p90'), '.0f')}, max {fmt(settle.get('max'), '.0f')} samples",
