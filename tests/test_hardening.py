@@ -234,6 +234,17 @@ def test_any_scenario_mutation_runs_or_fails_with_one_line(mutation):
             assert re.split(r"[.\[]", reported)[0] in TOP_FIELDS, rest
 
 
+def test_unknown_vehicle_model_names_the_file_and_the_field(tmp_path):
+    text = scenario_path("paper_sect5_mujoco").read_text()
+    path = tmp_path / "glider.toml"
+    path.write_text(text.replace('name = "V2"', 'name = "V2"\nmodel = "seaglider"', 1))
+    out = tmp_path / "out"
+    code, stderr = run_cli(["run", str(path), "--quiet", "--no-plot", "--out", str(out)])
+    assert code == 2 and len(stderr.splitlines()) == 1, stderr
+    assert f"{path}: vehicles[1].model: one of slocum, got 'seaglider'" in stderr
+    assert not out.exists()
+
+
 def test_fuzz_base_runs():
     """The unmutated base the fuzz test starts from is valid and runs (so mutations matter)."""
     with tempfile.TemporaryDirectory() as tmp:

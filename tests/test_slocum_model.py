@@ -183,10 +183,11 @@ def test_current_held_over_half_a_second_is_the_current_of_every_step(monkeypatc
     assert np.linalg.norm(held - every_step) < 0.01  # metres, after 5 minutes (0.8 mm seen)
 
 
-def test_an_integration_that_blows_up_stops_with_a_clear_error():
+def test_an_integration_that_blows_up_stops_with_a_clear_error(tmp_path, monkeypatch):
     # MuJoCo resets a state with a huge velocity and goes on; the plant must not.
     from uuvsim.errors import SimulationError
 
+    monkeypatch.chdir(tmp_path)  # MuJoCo appends its warning to MUJOCO_LOG.TXT in the cwd
     plant = MujocoPlant([("g", "slocum", 0.0, 0.0, 0.0, 20.0)], timestep=0.05)
     plant.data.qvel[0] = 1e11
     with pytest.raises(SimulationError, match="unstable"):

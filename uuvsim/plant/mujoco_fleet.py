@@ -12,7 +12,7 @@ from pathlib import Path
 from controllers.lowctrl import GliderLowLevelController, load_gains
 from uuvsim.currents import CurrentField
 from uuvsim.errors import ScenarioError
-from uuvsim.plant.mujoco import MujocoPlant, VehicleSpec
+from uuvsim.plant.mujoco import MODELS, MujocoPlant, VehicleSpec
 from uuvsim.units import FormationUnits
 
 
@@ -42,7 +42,8 @@ def build_mujoco(scenario, units: FormationUnits):
     Raises
     ------
     ScenarioError
-        Ts is not a multiple of ``plant.lowctrl_dt_s``, or of ``plant.timestep_s``.
+        Ts is not a multiple of ``plant.lowctrl_dt_s``, or of ``plant.timestep_s``; a vehicle
+        names an unknown model.
     """
     sc, p = scenario, scenario.plant
     ticks = units.sample_s / p.lowctrl_dt_s
@@ -59,6 +60,13 @@ def build_mujoco(scenario, units: FormationUnits):
             "plant.timestep_s",
             f"expected a divisor of plant.lowctrl_dt_s = {p.lowctrl_dt_s} s, got {p.timestep_s}",
         )
+    for i, v in enumerate(sc.vehicles):
+        if v.model not in MODELS:
+            raise ScenarioError(
+                sc.source,
+                f"vehicles[{i}].model",
+                f"one of {', '.join(sorted(MODELS))}, got {v.model!r}",
+            )
     base = _scenario_dir(sc)
     current = CurrentField.from_config(sc.current, sc.source, base) if sc.current else None
     upper, _ = p.depth_band_m

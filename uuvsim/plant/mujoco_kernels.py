@@ -19,7 +19,8 @@ in place.
 Called this way ``mj_step`` bypasses the Python binding: a MuJoCo *error* inside it (none is
 expected of gliders in open water; an arena overflow from thousands of contacts would be one)
 ends the process with MuJoCo's message instead of raising ``mujoco.FatalError``, and MuJoCo's
-*warnings* are printed by MuJoCo; the plant checks the warning counters after every stretch.
+*warnings* are printed by MuJoCo (and appended to ``MUJOCO_LOG.TXT`` in the working folder); the
+plant checks the warning counters after every stretch and stops on an instability.
 The kernels' Numba cache is dropped when :mod:`uuvsim.hydrodynamics`, whose code they compile
 in, changes (:mod:`uuvsim.compiled`).
 """
