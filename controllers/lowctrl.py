@@ -211,17 +211,19 @@ class GliderLowLevelController:
         self.fault = None
         self._lo, self._hi, self._rate = plant.actuator_limits(index)
         self._gains = self._gains_record()
-        s = plant.vehicle_state(index)
         self._state = np.zeros(1, core.STATE)
         self._flight = np.empty(len(FLIGHT_FIELDS))
         self._out = np.empty(3)
+        f = plant.flight_data(index, self._flight)
         st = self._state[0]
-        st["cmd_rudder"], st["cmd_battery"], st["cmd_pump"] = s.rudder, s.battery, s.pump_cc
-        st["current_x"], st["current_y"] = s.current  # m/s, starts at the first reading
-        st["mode"] = core.DIVE if s.depth < lower else core.CLIMB
+        st["cmd_rudder"], st["cmd_battery"], st["cmd_pump"] = (
+            f[core.RUDDER], f[core.BATTERY], f[core.PUMP_CC]
+        )  # fmt: skip
+        st["current_x"], st["current_y"] = f[core.CURRENT_X], f[core.CURRENT_Y]  # first reading
+        st["mode"] = core.DIVE if f[core.DEPTH] < lower else core.CLIMB
         st["band_upper"], st["band_lower"] = self.depth_band
         st["v_filtered"] = st["pitch_last"] = np.nan
-        st["ref0"] = s.heading  # hold the present heading (ref_turn, ref_span = 0)
+        st["ref0"] = f[core.HEADING]  # hold the present heading (ref_turn, ref_span = 0)
         st["speed_ref"] = self._speed_limits()[0]
         self._emergency = False
         # Load (or on a new machine compile) the compiled tick now, during set-up.
@@ -297,9 +299,8 @@ class GliderLowLevelController:
         v = float(np.clip(sp[0] * self.units.length_m / ts, v_lo, v_hi))
         w_max = np.radians(self.gains.heading.max_turn_rate_deg_s) * ts
         w = float(np.clip(sp[2], -w_max, w_max))
-        s = self.plant.vehicle_state(self.index)
-        start = s.heading if self.track == "heading" else self._course(s)
-        self.set_reference(start + w, v, duration=ts)
+        start = self._tracked_heading()
+        self._ramp(start, start + w, v, ts)
         return np.array([v * ts / self.units.length_m, 0.0, w])
 
     def set_reference(self, heading: float, speed: float, duration: float = 0.0) -> None:
@@ -308,8 +309,10 @@ class GliderLowLevelController:
         The reference ramps from the measured heading to ``heading`` over ``duration`` seconds;
         ``duration = 0`` is a step. Used by :meth:`set_setpoint`, by the tuning and by tests.
         """
-        s = self.plant.vehicle_state(self.index)
-        start = s.heading if self.track == "heading" else self._course(s)
+        self._ramp(self._tracked_heading(), heading, speed, duration)
+
+    def _ramp(self, start: float, heading: float, speed: float, duration: float) -> None:
+        """The reference: from ``start`` to ``heading`` over ``duration`` s, at ``speed``."""
         st = self._state[0]
         st["ref0"] = start
         st["ref_turn"] = core.wrap(heading - start)
@@ -368,12 +371,10 @@ class GliderLowLevelController:
         sg = self.gains.speed
         return sg.k_horizontal * np.sqrt(sg.min_pump_cc), sg.k_horizontal * np.sqrt(sg.max_pump_cc)
 
-    @staticmethod
-    def _course(s) -> float:
-        vx, vy = s.velocity_ground[:2]
-        if np.hypot(vx, vy) < core.MIN_SPEED:
-            return s.heading
-        return float(np.arctan2(vy, vx))
+    def _tracked_heading(self) -> float:
+        """The measured heading, or with ``track = "course"`` the course over ground [rad]."""
+        f = self.plant.flight_data(self.index, self._flight)
+        return float(f[core.HEADING] if self.track == "heading" else core.course(f))
 
     def _set_depth_target(self, target) -> None:
         upper, lower = self.depth_band

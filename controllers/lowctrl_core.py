@@ -90,7 +90,8 @@ def heading_ref(s):
 
 
 @njit(cache=True)
-def _course(f):
+def course(f):
+    """Course over ground [rad] from flight data ``f``; the heading when nearly at rest."""
     vx, vy = f[GROUND_X], f[GROUND_Y]
     if np.hypot(vx, vy) < MIN_SPEED:
         return f[HEADING]
@@ -150,7 +151,7 @@ def _rudder(s, g, f, dt):
     # The integral acts on what is tracked: the heading, or the course over ground (so a wrong
     # current estimate or speed still leaves no steady course error).
     if g.course == 1:
-        error = wrap(heading_ref(s) - _course(f))
+        error = wrap(heading_ref(s) - course(f))
     # Anti-windup: integrate only while the rudder is free or the error unwinds it.
     if out == raw or np.sign(error) != np.sign(raw):
         s.heading_i += error * dt

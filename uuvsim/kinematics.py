@@ -39,10 +39,14 @@ def unicycle_step(q: np.ndarray, u: np.ndarray) -> np.ndarray:
 
 
 def displacement(q_other: np.ndarray, q_self: np.ndarray) -> np.ndarray:
-    """d^{ji} = T(theta^i)(q^j - q^i): vehicle j's configuration seen from vehicle i's frame."""
-    d = rotation(q_self[2]) @ (np.asarray(q_other, float) - np.asarray(q_self, float))
-    d[2] = wrap_angle(d[2])
-    return d
+    """d^{ji} = T(theta^i)(q^j - q^i): vehicle j's configuration seen from vehicle i's frame.
+
+    ``q_other`` is one configuration (3,) or several (m, 3), seen from the one ``q_self``.
+    """
+    diff = np.asarray(q_other, float) - np.asarray(q_self, float)
+    c, s = np.cos(q_self[2]), np.sin(q_self[2])
+    dx, dy = diff[..., 0], diff[..., 1]
+    return np.stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(diff[..., 2])], axis=-1)
 
 
 def formation_step(d: np.ndarray, u_self: np.ndarray, u_leader: np.ndarray) -> np.ndarray:

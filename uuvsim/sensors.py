@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from uuvsim.kinematics import wrap_angle
+from uuvsim.kinematics import displacement, wrap_angle
 
 
 @dataclass
@@ -41,13 +41,7 @@ class PerfectSensors:
         others = [j for j in present if j != i]
         if not others:
             return {}
-        # displacement() for all of them at once: T(theta^i)(q^j - q^i), the angle wrapped
-        diff = poses[others] - poses[i]
-        c, s = np.cos(poses[i, 2]), np.sin(poses[i, 2])
-        d = np.column_stack(
-            [c * diff[:, 0] + s * diff[:, 1], -s * diff[:, 0] + c * diff[:, 1], diff[:, 2]]
-        )
-        d[:, 2] = wrap_angle(d[:, 2])
+        d = displacement(poses[others], poses[i])
         return {j + 1: row for j, row in zip(others, d, strict=True)}
 
 

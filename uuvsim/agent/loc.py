@@ -27,6 +27,7 @@ from collections import deque
 import numpy as np
 
 from uuvsim.estimation import AdaptiveEkf, AekfSettings, Measurements, MeasurementSigmas
+from uuvsim.estimation.aekf import initial_variances
 from uuvsim.estimation.drift import SurfaceDrift
 from uuvsim.estimation.models import predict_poses
 from uuvsim.messages import Estimate, Measurement
@@ -163,8 +164,7 @@ class Localization:
         """
         if self.filter is None:
             start = self.navigation(k - 1, knowledge) if k > 0 else self.nav_base[1]
-            sigma = self.initial_sigma
-            p0 = np.tile([sigma**2, sigma**2, np.radians(5.0) ** 2], self.n)
+            p0 = initial_variances(self.n, self.initial_sigma)
             self.filter = AdaptiveEkf(start.ravel(), p0, self.settings)
             self.filter_k = max(k - 1, 0)
         meas = [m for m in knowledge.measurements if m.k == k - 1]

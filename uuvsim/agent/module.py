@@ -31,7 +31,7 @@ from uuvsim.formation import (
     slot_of,
 )
 from uuvsim.ftc import reassign
-from uuvsim.kinematics import displacement
+from uuvsim.kinematics import displacement, unicycle_step
 from uuvsim.messages import (
     EmergeOrder,
     EscapeStatus,
@@ -251,7 +251,7 @@ class Agent:
         q = self.loc.navigation(k, self.knowledge)
         own = q[self.index - 1]
         present = [j for j in range(1, self.n + 1) if j != self.index]
-        rel = {j: displacement(q[j - 1], own) for j in present}
+        rel = dict(zip(present, displacement(q[np.array(present, int) - 1], own), strict=True))
         return own, rel, q
 
     def _desired_distances(self) -> dict[tuple[int, int], float]:
@@ -348,12 +348,11 @@ class Agent:
         relative = nav[1]
         if not relative:
             return np.zeros((0, 2))
-        out = []
-        for j, d in relative.items():
-            v, s = self.knowledge.predicted_controls(j, k)[0][:2]
-            c, sn = np.cos(d[2]), np.sin(d[2])  # its heading in this vehicle's frame
-            out.append([d[0] + c * v - sn * s, d[1] + sn * v + c * s])
-        return np.array(out)
+        # eq. (2) for each, from its configuration in this vehicle's frame, without its turn
+        moves = [self.knowledge.predicted_controls(j, k)[0] * [1.0, 1.0, 0.0] for j in relative]
+        return np.array(
+            [unicycle_step(d, u)[:2] for d, u in zip(relative.values(), moves, strict=True)]
+        )
 
     def _formctrl(self, k: int, nav) -> tuple[np.ndarray, np.ndarray]:
         pose, relative = nav[0], nav[1]

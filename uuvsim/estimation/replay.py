@@ -20,7 +20,7 @@ import copy
 
 import numpy as np
 
-from uuvsim.estimation.aekf import AdaptiveEkf, AekfSettings
+from uuvsim.estimation.aekf import AdaptiveEkf, AekfSettings, initial_variances
 from uuvsim.estimation.drift import SurfaceDrift
 from uuvsim.estimation.models import Measurements
 
@@ -54,8 +54,7 @@ def replay(
     th = ds["theta"].values
     m, n = x.shape
     q0 = np.column_stack([x[0], y[0], th[0]]) if start is None else np.asarray(start)
-    p0 = np.tile([initial_sigma**2, initial_sigma**2, np.radians(5.0) ** 2], n)
-    ekf = AdaptiveEkf(q0.ravel(), p0, settings)
+    ekf = AdaptiveEkf(q0.ravel(), initial_variances(n, initial_sigma), settings)
     u = np.nan_to_num(
         np.stack([ds["u_surge"].values, ds["u_sway"].values, ds["u_yaw"].values], axis=-1)
     )

@@ -75,12 +75,9 @@ class KinematicPlant(Plant):
 
     def advance(self, dt: float) -> None:
         """Eq. (2) with the held commands over ``dt`` seconds (heading taken at the start)."""
-        th = self._q[:, 2]
-        c, s = np.cos(th), np.sin(th)
-        v, sw, w, heave = self._cmd.T * dt
-        drift = self.water_velocity() * dt
-        through_water = np.column_stack([c * v - s * sw, s * v + c * sw])
-        self._q[:, :2] += through_water + drift
+        w, heave = self._cmd[:, 2] * dt, self._cmd[:, 3] * dt
+        through_water = self.velocity_through_water() * dt
+        self._q[:, :2] += through_water + self.water_velocity() * dt
         self._q[:, 2] += w
         self._depth = np.maximum(self._depth + heave, 0.0)
         self.time += dt

@@ -370,8 +370,7 @@ class MujocoPlant(Plant):
         d = self._dadr[i]
         vg = self.data.qvel[d : d + 3].copy()
         omega = self.data.qvel[d + 3 : d + 6].copy()
-        cu, cv = self.current.velocity(pos[0], pos[1], -pos[2], self.data.time)
-        current = np.array([float(cu), float(cv)])
+        current = self._current_at_vehicles()[i].copy()
         vw = vg - np.array([current[0], current[1], 0.0])
         vb = rot.T @ vw
         speed = float(np.linalg.norm(vw))
