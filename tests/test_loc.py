@@ -92,6 +92,34 @@ def test_surface_function_and_gps_logic():
     assert reading.gps is None and (np.isnan(reading.range) or abs(reading.range - 1.0) < 0.05)
 
 
+def test_a_new_main_leader_surfaces_an_interval_after_the_fleets_last_fix():
+    # the fleet navigates on one estimate: a vehicle that takes the lead at k = 12 after the
+    # fleet's fix at k = 8 is due at 18, not straight away (its own timer never ran)
+    s = SurfaceFunction(
+        cruise_depth=20.0, emerge_interval=10, surface_samples=1, at_surface_depth=0.5
+    )
+    assert s.depth_target(12, 20.0, main_leader=True, last_fix=8) == 20.0
+    assert s.depth_target(17, 20.0, main_leader=True, last_fix=8) == 20.0
+    assert s.depth_target(18, 20.0, main_leader=True, last_fix=8) == 0.0
+    # without LOC's fix it counts from its own last emersion, as before
+    assert SurfaceFunction(20.0, 10, 1, 0.5).depth_target(12, 20.0, main_leader=True) == 0.0
+
+
+def test_loc_knows_the_main_leaders_last_fix(loc_run):
+    result, _ = loc_run
+    rec = result.record
+    m = rec.samples
+    fixed = np.isfinite(rec.meas_gps[:m]).all(axis=2)  # (sample, vehicle)
+    main = rec.leader[:m] == 0  # the vehicle following V0
+    emersions = np.flatnonzero((fixed & main).any(axis=1))
+    others = np.flatnonzero((fixed & ~main).any(axis=1))
+    # every agent's filter (the hot standbys too) has taken in the main leader's fixes up to
+    # the last sample; fixes of other vehicles (an escaped one floating) are not emersions
+    last = {a.loc.last_fix for a in result.agents}
+    assert emersions.size and last == {emersions[emersions < m - 1].max()}
+    assert others.size and others.max() > max(last)
+
+
 def test_a_task_change_over_the_wan_takes_effect_on_every_agent_when_received():
     result, m = run(
         *NO_FAULTS,

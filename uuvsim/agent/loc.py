@@ -91,7 +91,9 @@ class Localization:
         self.settled_for = 0
         self.guard_fired = 0
         self.gps_fixes = 0
+        self.last_fix = 0  # sample of the main leader's newest GPS fix (0: the briefing's)
         self.last_step = None
+        self._last_meas: list[Measurement] = []  # the measurements of the last filter step
         self.filter_k = 0  # the sample the filter's state is for
         self.prior: tuple[np.ndarray, np.ndarray] | None = None  # (x, P) broadcast for k
         # the movements the last broadcast prior was predicted with, and which were guesses
@@ -135,14 +137,20 @@ class Localization:
         )
 
     # -- the main leader ----------------------------------------------------------------------
-    def filter_step(self, k: int, knowledge, pairs_desired: dict, main_leader: bool):
+    def filter_step(
+        self, k: int, knowledge, pairs_desired: dict, main_leader: bool, main_index: int = 0
+    ):
         """Run the filter on the measurements of sample k-1.
 
         Every agent runs it (a hot standby, so that a new main leader takes over with a filter
         that has converged); only the main leader's estimate is broadcast and used, so the fleet
-        navigates on one solution as in the paper. Returns the Estimate to broadcast, or None.
+        navigates on one solution as in the paper. ``main_index`` is the main leader as this
+        agent knows it: a GPS fix from it is an emersion of the fleet's main leader
+        (:attr:`last_fix`). Returns the Estimate to broadcast, or None.
         """
         estimate = self._run_filter(k, knowledge, pairs_desired if main_leader else {})
+        if any(m.gps is not None and m.sender == main_index for m in self._last_meas):
+            self.last_fix = k - 1
         if not main_leader:
             return None
         self.nav_base = (k, estimate.poses.copy())
@@ -168,6 +176,7 @@ class Localization:
             self.filter = AdaptiveEkf(start.ravel(), p0, self.settings)
             self.filter_k = max(k - 1, 0)
         meas = [m for m in knowledge.measurements if m.k == k - 1]
+        self._last_meas = meas
         prior = self.filter  # at k = 0 the filter's state is the prior for k
         if k > 0:
             if self.filter_k < k - 1:

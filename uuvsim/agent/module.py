@@ -243,7 +243,10 @@ class Agent:
             self.loc.hand_over()
         self._was_main_leader = main
         self.loc.take_estimate(self.knowledge.estimate)
-        estimate = self.loc.filter_step(k, self.knowledge, self._desired_distances(), main)
+        main_index = self.assignment.get(self.tree.root, 0)
+        estimate = self.loc.filter_step(
+            k, self.knowledge, self._desired_distances(), main, main_index
+        )
         if estimate is not None:
             messages.append(estimate)
             if self.loc.divergence():
@@ -266,7 +269,8 @@ class Agent:
     def _surface(self, k: int, readings: Readings, messages: list[Message]) -> float:
         if self.knowledge.emerge_orders:
             self.surface.order()
-        target = self.surface.depth_target(k, readings.depth_m, self.is_main_leader)
+        last_fix = None if self.loc is None else self.loc.last_fix
+        target = self.surface.depth_target(k, readings.depth_m, self.is_main_leader, last_fix)
         wan = self.config.wan
         at_surface = readings.depth_m <= self.config.at_surface_depth
         if wan is not None and self.is_main_leader and at_surface and readings.gps is not None:

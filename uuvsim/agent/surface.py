@@ -5,7 +5,9 @@ order (from the divergence guard), the measured depth. Output: the depth wanted 
 
 The main leader surfaces every ``emerge_interval`` samples (EMERGE) for a GPS fix and the WAN,
 stays ``surface_samples`` at the surface and dives back to the cruise depth; an emergence order
-brings any vehicle up the same way.
+brings any vehicle up the same way. The interval counts from the fleet's last GPS fix where LOC
+knows it, not from the vehicle's own last emersion: the fleet navigates on one estimate, so a
+vehicle that has just taken the lead need not surface for a fix the fleet had a while ago.
 """
 
 from __future__ import annotations
@@ -30,13 +32,25 @@ class SurfaceFunction:
         """Climb now (an emergence order)."""
         self.climbing = True
 
-    def depth_target(self, k: int, depth: float, main_leader: bool) -> float:
-        """Depth to hold at sample ``k``."""
-        due = (
-            main_leader
-            and self.emerge_interval is not None
-            and k - self.last_emersion >= self.emerge_interval
-        )
+    def depth_target(
+        self, k: int, depth: float, main_leader: bool, last_fix: int | None = None
+    ) -> float:
+        """Depth to hold at sample ``k``.
+
+        Parameters
+        ----------
+        k : int
+            The present sample.
+        depth : float
+            The measured depth [m].
+        main_leader : bool
+            Whether the vehicle leads the fleet (only the main leader EMERGEs on its own).
+        last_fix : int, optional
+            The sample of the fleet's last GPS fix, from LOC; EMERGE is due ``emerge_interval``
+            samples after it or after the own last emersion, whichever is later.
+        """
+        since = self.last_emersion if last_fix is None else max(self.last_emersion, last_fix)
+        due = main_leader and self.emerge_interval is not None and k - since >= self.emerge_interval
         if due and not self.climbing:
             self.climbing = True
         if not self.climbing:
