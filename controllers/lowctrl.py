@@ -22,6 +22,14 @@ sample time (``dt``, a divisor of Ts) with the glider's three actuators:
   it would wind up). ``depth_target_m = 0`` surfaces the glider: climb at full pump, then float.
 * **Limits**. Rudder, battery and pump commands are clipped to the model's travel and moved at
   most at its rate limits, as the plant does, so the anti-windup sees what is really applied.
+* **Movement predicted**. ``set_setpoint`` returns as "applied" the forward movement the glider
+  is predicted to fly over the coming sample rather than the commanded one: a small model of the
+  dive cycle (the reference pre-filter, the pump at its rate limit, an inflection when the depth
+  reaches the band less the reversal lead, and the horizontal speed lagging the steady glide of
+  the pump volume) run from the vehicle's present depth, vertical speed, pump and speed. A speed
+  step is flown only in part within a sample and an inflection costs the horizontal distance of
+  the pump's reversal; a surfacing climbs at full pump (some 0.46 m/s whatever FORMCTRL asked)
+  and stops at the surface. FORMCTRL's knowledge and LOC's prior carry the estimates with this.
 * **Faults and ESCAPE**. With a fault (set by the fault injector) LOWCTRL's built-in test
   reports it and its integrators stop; the plant freezes the actuators. ``emergency=True`` (ESCAPE)
   surfaces the vehicle; with failed actuators it releases the emergency drop weight.
@@ -47,6 +55,7 @@ Examples
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import Literal
 
@@ -58,6 +67,12 @@ from uuvsim.errors import UserError
 from uuvsim.plant.mujoco_kernels import FLIGHT_FIELDS
 
 GAINS_DIR = Path(__file__).resolve().parent / "gains"  # committed default gains, per vehicle
+# The movement LOWCTRL predicts for the coming sample (see ``predict_forward``): the horizontal
+# speed through the water follows the steady glide of the pump volume with this lag (vehicle
+# inertia, pitch settling and the speed PI lumped; fitted on the MuJoCo Slocum: 8 s leaves
+# 0.6 m rms of the 2 m rms the commanded movement misses per 30 s sample), in steps of 1 s.
+SPEED_LAG_S = 8.0
+PREDICT_STEP_S = 1.0
 
 
 class _Strict(BaseModel):
@@ -280,8 +295,9 @@ class GliderLowLevelController:
         ndarray, shape (3,)
             The normalised control the formation layer should take as applied: the setpoint
             within what the glider can fly (v inside the speed envelope, s = 0, w within the
-            turn-rate limit), or zeros while LOWCTRL is failed or the glider floats at the
-            surface.
+            turn-rate limit) with v replaced by the forward movement predicted for the sample
+            (:meth:`predict_forward`), or zeros while LOWCTRL is failed or the glider floats at
+            the surface.
         """
         sp = np.asarray(setpoint, float)
         ts = self.units.sample_s
@@ -301,7 +317,69 @@ class GliderLowLevelController:
         w = float(np.clip(sp[2], -w_max, w_max))
         start = self._tracked_heading()
         self._ramp(start, start + w, v, ts)
-        return np.array([v * ts / self.units.length_m, 0.0, w])
+        return np.array([self.predict_forward(v, ts) / self.units.length_m, 0.0, w])
+
+    def predict_forward(self, speed: float, duration: float) -> float:
+        """The horizontal distance [m] through the water flown in ``duration`` s at ``speed``.
+
+        A small model of the dive cycle, run from the vehicle's present state: the speed
+        reference passes LOWCTRL's pre-filter, the pump moves at its rate limit to the
+        feed-forward volume (its sign reversing at a predicted inflection, with the same lead as
+        the compiled mode logic), and the horizontal speed lags the steady glide of the pump
+        volume by ``SPEED_LAG_S``; the depth follows at the glide slope tan(glide pitch). A
+        surfacing climbs at full pump whatever ``speed`` is; at the surface the glider floats
+        (no glide) until its pump has turned negative again.
+        """
+        sg = self.gains.speed
+        st = self._state[0]
+        f = self.plant.flight_data(self.index, self._flight)
+        upper, lower = float(st["band_upper"]), float(st["band_lower"])
+        rate, full = float(self._rate[2]), float(self._hi[2])  # LOWCTRL surfaces at the limit
+        slope = np.tan(np.radians(self.gains.pitch.glide_pitch_deg))
+        steps = max(1, int(round(duration / PREDICT_STEP_S)))
+        h = duration / steps
+        mode, depth, pump = (
+            self._predicted_mode(lower),
+            float(f[core.DEPTH]),
+            float(f[core.PUMP_CC]),
+        )
+        vz = abs(float(f[core.WATER_Z]))
+        v_h = math.hypot(f[core.WATER_X], f[core.WATER_Y])
+        v_ref = speed if np.isnan(st["v_filtered"]) else float(st["v_filtered"])
+        a = h / (sg.reference_tau + h)
+        distance = 0.0
+        # plain floats: this runs every sample for every vehicle
+        lo_cc, hi_cc, k_h = float(sg.min_pump_cc), float(sg.max_pump_cc), float(sg.k_horizontal)
+        for _ in range(steps):
+            v_ref += a * (speed - v_ref)
+            lead = abs(pump) / rate * vz
+            if mode == "dive" and depth >= lower - lead:
+                mode = "climb"
+            elif mode == "climb" and depth <= upper + lead:
+                mode = "dive"
+            sign = -1.0 if mode == "dive" else 1.0
+            volume = min(max((v_ref / k_h) ** 2, lo_cc), hi_cc)
+            target = sign * (full if mode in ("surface", "surfaced") else volume)
+            pump += min(max(target - pump, -rate * h), rate * h)
+            if depth < core.SURFACE_DEPTH and pump > 0:
+                # buoyant at the surface: the hull breaks it and stops within about a second,
+                # then floats (no glide) until the pump is negative
+                v_new = 0.0
+            else:
+                v_new = v_h + h / SPEED_LAG_S * (k_h * math.sqrt(abs(pump)) - v_h)
+            depth = max(depth - math.copysign(1.0, pump) * slope * v_new * h, 0.0)
+            distance += 0.5 * (v_h + v_new) * h
+            v_h, vz = v_new, slope * v_new
+        return distance
+
+    def _predicted_mode(self, lower: float) -> str:
+        """The mode the first tick of the sample will be in, with the depth target just set."""
+        mode = self.mode
+        if lower <= 0 and mode in ("dive", "climb"):
+            return "surface"
+        if lower > 0 and mode in ("surface", "surfaced"):
+            return "dive"
+        return mode
 
     def set_reference(self, heading: float, speed: float, duration: float = 0.0) -> None:
         """Steer to ``heading`` [rad] (or course, see ``track``) at horizontal ``speed`` [m/s].

@@ -107,10 +107,15 @@ def test_set_setpoint_returns_what_the_glider_flies():
     plant = MujocoPlant([("g", "slocum", 0, 0, 0, 20.0)], timestep=DT)
     units = FormationUnits(30.0, 30.0)
     ctrl = GliderLowLevelController(plant, 0, units)
-    assert np.allclose(ctrl.set_setpoint([0.3, 0.2, 0.5]), [0.3, 0.0, 0.5])
+    # from rest the glider flies less than the 0.3 commanded within the sample, and says so
+    v, s, w = ctrl.set_setpoint([0.3, 0.2, 0.5])
+    assert 0 < v < 0.3 and s == 0 and w == pytest.approx(0.5)
     # Below the slowest glide and beyond the turn-rate limit (3 deg/s over 30 s = pi/2).
     v, s, w = ctrl.set_setpoint([0.0, 0.0, 3.0])
-    assert v == pytest.approx(ctrl.gains.speed.k_horizontal * np.sqrt(ctrl.gains.speed.min_pump_cc))
+    # (flown at the slowest glide, so at most that far)
+    v_min = ctrl.gains.speed.k_horizontal * np.sqrt(ctrl.gains.speed.min_pump_cc)
+    assert 0 < v <= v_min + 1e-9
+    assert ctrl.speed_ref == pytest.approx(v_min)
     assert s == 0 and w == pytest.approx(np.pi / 2)
     ctrl.fault = LowLevelFault(recoverable=True)
     assert np.all(ctrl.set_setpoint([0.3, 0.0, 0.1]) == 0)
@@ -145,3 +150,38 @@ def test_same_inputs_same_flight():
         return plant.poses()
 
     assert np.array_equal(flight(), flight())
+
+
+def test_the_applied_movement_is_the_one_flown():
+    # a speed step: the predicted movement is what the glider flies over the sample, to well
+    # within what the commanded one misses
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 20.0)], timestep=DT, seabed_depth=200)
+    units = FormationUnits(30.0, 30.0)
+    ctrl = GliderLowLevelController(plant, 0, units)
+    for _ in range(8):
+        ctrl.set_setpoint([0.15, 0.0, 0.0])
+        _fly(plant, ctrl, 30.0)
+    applied = ctrl.set_setpoint([0.4, 0.0, 0.0])[0]
+    plant.reset_water_track()
+    _fly(plant, ctrl, 30.0)
+    flown = plant.water_track()[0, 0] / units.length_m
+    assert abs(applied - flown) < 0.3 * abs(0.4 - flown)
+
+
+def test_the_applied_movement_of_a_surfacing_is_the_one_flown():
+    # a surfacing climbs at full pump, far faster than the 0.1 asked, then floats; its dive
+    # back starts from rest: each sample's prediction is what the glider flies
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 12.0)], timestep=DT, seabed_depth=200)
+    units = FormationUnits(30.0, 30.0)
+    ctrl = GliderLowLevelController(plant, 0, units, depth_band=(10.0, 30.0))
+    for _ in range(4):
+        ctrl.set_setpoint([0.2, 0.0, 0.0])
+        _fly(plant, ctrl, 30.0)
+    targets = [0.0] * 5 + [20.0]
+    for target in targets:
+        applied = ctrl.set_setpoint([0.1, 0.0, 0.0], depth_target_m=target)[0]
+        plant.reset_water_track()
+        _fly(plant, ctrl, 30.0)
+        flown = plant.water_track()[0, 0] / units.length_m
+        assert abs(applied - flown) < 0.03 + 0.2 * abs(0.1 - flown), (target, applied, flown)
+    assert ctrl.mode == "dive"
