@@ -5,9 +5,10 @@ order (from the divergence guard), the measured depth. Output: the depth wanted 
 
 The main leader surfaces every ``emerge_interval`` samples (EMERGE) for a GPS fix and the WAN,
 stays ``surface_samples`` at the surface and dives back to the cruise depth; an emergence order
-brings any vehicle up the same way. The interval counts from the fleet's last GPS fix where LOC
-knows it, not from the vehicle's own last emersion: the fleet navigates on one estimate, so a
-vehicle that has just taken the lead need not surface for a fix the fleet had a while ago.
+brings any vehicle up the same way. Where LOC runs, the interval counts from the main leader's
+last emersion (its last GPS fix, which every agent's filter takes in), not from the vehicle's own:
+the fleet navigates on one estimate, so a vehicle that has just taken the lead need not surface
+for a fix the fleet had a few samples ago (the paper: "the time elapsed from the last emersion").
 """
 
 from __future__ import annotations
@@ -46,8 +47,9 @@ class SurfaceFunction:
         main_leader : bool
             Whether the vehicle leads the fleet (only the main leader EMERGEs on its own).
         last_fix : int, optional
-            The sample of the fleet's last GPS fix, from LOC; EMERGE is due ``emerge_interval``
-            samples after it or after the own last emersion, whichever is later.
+            The sample of the main leader's last GPS fix, from LOC; EMERGE is due
+            ``emerge_interval`` samples after it or after the own last emersion, whichever is
+            later.
         """
         since = self.last_emersion if last_fix is None else max(self.last_emersion, last_fix)
         due = main_leader and self.emerge_interval is not None and k - since >= self.emerge_interval
