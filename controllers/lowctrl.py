@@ -403,17 +403,9 @@ class GliderLowLevelController:
         dt = self.dt if dt is None else float(dt)
         f = self.plant.flight_data(self.index, self._flight)
         if self.fault is not None:
-            # Failed: nothing is commanded (the actuators are frozen); forget the integrals so
-            # that a recovery starts bumpless from the state the vehicle is in then.
-            st = self._state[0]
-            st["heading_i"] = st["speed_i"] = st["pitch_integral"] = 0.0
-            st["pitch_last"] = np.nan
-            st["cmd_rudder"], st["cmd_battery"], st["cmd_pump"] = (
-                f[core.RUDDER], f[core.BATTERY], f[core.PUMP_CC]
-            )  # fmt: skip
-            st["mode"] = core.DIVE if f[core.PITCH] < 0 else core.CLIMB
-            return self._command()
-        core.tick(self._state, self._gains, f, dt, self._out)
+            core.tick_failed(self._state, f, self._out)  # the actuators are frozen
+        else:
+            core.tick(self._state, self._gains, f, dt, self._out)
         return self._out.copy()
 
     # -- read-outs ---------------------------------------------------------------------------
@@ -471,3 +463,45 @@ class GliderLowLevelController:
         if self._emergency:
             band = (0.0, 0.0)
         self._state[0]["band_upper"], self._state[0]["band_lower"] = band
+
+
+class FleetLowctrl:
+    """The LOWCTRL samples of a whole MuJoCo fleet in one compiled call (a simulation's hot loop).
+
+    The controllers keep their interface: their state and gains become rows of one array
+    each (views, so what ``set_setpoint`` writes is what the fleet tick reads), the flight data
+    of every glider are read in one call, and :meth:`tick` does what calling each controller's
+    ``tick`` in turn does, to the bit.
+
+    Parameters
+    ----------
+    controllers : list of GliderLowLevelController
+        One per vehicle of one plant, in the plant's order.
+    """
+
+    def __init__(self, controllers: list[GliderLowLevelController]):
+        plant = controllers[0].plant
+        if [c.index for c in controllers] != list(range(len(plant.names))) or any(
+            c.plant is not plant for c in controllers
+        ):
+            raise ValueError("FleetLowctrl needs one controller per vehicle of one plant, in order")
+        self.controllers = controllers
+        self.plant = plant
+        n = len(controllers)
+        self._states = np.zeros(n, core.STATE)
+        self._gains = np.zeros(n, core.GAINS)
+        for i, c in enumerate(controllers):
+            self._states[i], self._gains[i] = c._state[0], c._gains[0]
+            c._state, c._gains = self._states[i : i + 1], self._gains[i : i + 1]
+        self._flights = np.empty((n, len(FLIGHT_FIELDS)))
+        self._failed = np.zeros(n, bool)
+        self._out = np.empty((n, 3))
+
+    def tick(self, dt: float) -> np.ndarray:
+        """One LOWCTRL sample of every glider; their commands (n, 3), as ``plant.set_commands``."""
+        for i, c in enumerate(self.controllers):
+            self._failed[i] = c.fault is not None
+        self.plant.flight_data_fleet(self._flights)
+        flights, failed = self._flights, self._failed
+        core.tick_fleet(self._states, self._gains, flights, failed, float(dt), self._out)
+        return self._out

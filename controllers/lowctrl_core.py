@@ -2,10 +2,11 @@
 
 :class:`controllers.lowctrl.GliderLowLevelController` keeps the interface, the gains and what
 changes once per formation sample (set-point, depth target, faults); every LOWCTRL sample it
-calls :func:`tick` here with the vehicle's flight data. The design is described in the
-``controllers.lowctrl`` module docstring; this module is the same design written so that Numba
-compiles it, since a fleet runs it some 600 times per formation sample and Python's per-call
-costs would otherwise exceed the physics.
+calls :func:`tick` (or :func:`tick_failed`) here with the vehicle's flight data, or
+:class:`controllers.lowctrl.FleetLowctrl` calls :func:`tick_fleet` for every glider at once.
+The design is described in the ``controllers.lowctrl`` module docstring; this module is the
+same design written so that Numba compiles it, since a fleet runs it some 600 times per
+formation sample and Python's per-call costs would otherwise exceed the physics.
 
 State and gains are one-element NumPy record arrays (:data:`STATE`, :data:`GAINS`), so both
 Python and the compiled code read them by field name. Flight data follow
@@ -216,7 +217,36 @@ def tick(state, gains, f, dt, out):
         Rudder [rad], battery [m], pump [cc]: the travel and rate limits already applied, as
         the plant applies them, so that the anti-windup sees what is really flown.
     """
-    s, g = state[0], gains[0]
+    _tick_one(state[0], gains[0], f, dt, out)
+
+
+@njit(cache=True)
+def tick_failed(state, f, out):
+    """One LOWCTRL sample of a failed controller: nothing is commanded, the integrals reset.
+
+    The actuators are frozen where they are (the plant ignores commands), so the command
+    written to ``out`` is their position; the integrals are forgotten so that a recovery starts
+    bumpless from the state the vehicle is in then. Arguments as :func:`tick`.
+    """
+    _failed_one(state[0], f, out)
+
+
+@njit(cache=True)
+def tick_fleet(states, gains, flights, failed, dt, outs):
+    """One LOWCTRL sample of a fleet: :func:`tick` or :func:`tick_failed` of vehicle ``i``.
+
+    ``states`` and ``gains`` are (n,) record arrays, ``flights`` (n, len(FLIGHT_FIELDS)),
+    ``failed`` (n,) booleans and ``outs`` (n, 3), row ``i`` that of vehicle ``i``.
+    """
+    for i in range(states.shape[0]):
+        if failed[i]:
+            _failed_one(states[i], flights[i], outs[i])
+        else:
+            _tick_one(states[i], gains[i], flights[i], dt, outs[i])
+
+
+@njit(cache=True)
+def _tick_one(s, g, f, dt, out):
     alpha = min(dt / CURRENT_TAU, 1.0)
     s.current_x += alpha * (f[CURRENT_X] - s.current_x)
     s.current_y += alpha * (f[CURRENT_Y] - s.current_y)
@@ -227,6 +257,17 @@ def tick(state, gains, f, dt, out):
     s.cmd_battery = _limited(s.cmd_battery, battery, g.lo_battery, g.hi_battery, g.rate_battery, dt)
     s.cmd_pump = _limited(s.cmd_pump, pump, g.lo_pump, g.hi_pump, g.rate_pump, dt)
     s.ref_t += dt
+    out[0], out[1], out[2] = s.cmd_rudder, s.cmd_battery, s.cmd_pump
+
+
+@njit(cache=True)
+def _failed_one(s, f, out):
+    s.heading_i = 0.0
+    s.speed_i = 0.0
+    s.pitch_integral = 0.0
+    s.pitch_last = np.nan
+    s.cmd_rudder, s.cmd_battery, s.cmd_pump = f[RUDDER], f[BATTERY], f[PUMP_CC]
+    s.mode = DIVE if f[PITCH] < 0 else CLIMB
     out[0], out[1], out[2] = s.cmd_rudder, s.cmd_battery, s.cmd_pump
 
 

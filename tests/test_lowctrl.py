@@ -5,7 +5,7 @@ import json
 import numpy as np
 import pytest
 
-from controllers.lowctrl import GliderLowLevelController, load_gains
+from controllers.lowctrl import FleetLowctrl, GliderLowLevelController, load_gains
 from uuvsim.agent.lowctrl import LowLevelFault
 from uuvsim.currents import CurrentField
 from uuvsim.errors import UserError
@@ -119,6 +119,56 @@ def test_set_setpoint_returns_what_the_glider_flies():
     assert s == 0 and w == pytest.approx(np.pi / 2)
     ctrl.fault = LowLevelFault(recoverable=True)
     assert np.all(ctrl.set_setpoint([0.3, 0.0, 0.1]) == 0)
+
+
+def _three_gliders():
+    specs = [("a", "slocum", 0, 0, 0, 12.0), ("b", "slocum", 40, 0, 1.0, 30.0),
+             ("c", "slocum", 0, 40, 2.0, 45.0)]  # fmt: skip
+    plant = MujocoPlant(
+        specs,
+        CurrentField.from_config({"kind": "uniform", "u": 0.05, "v": 0.02}),
+        timestep=DT,
+        seabed_depth=200,
+    )
+    units = FormationUnits(30.0, 30.0)
+    ctrls = [GliderLowLevelController(plant, i, units, depth_band=(10.0, 50.0)) for i in range(3)]
+    return plant, ctrls
+
+
+def test_the_fleet_tick_flies_as_each_controller_does_to_the_bit():
+    # the same three gliders flown by their own ticks and by one fleet tick, with a turn, a
+    # speed change, a fault (the failed path) and a recovery between the samples
+    runs = []
+    for fleet in (False, True):
+        plant, ctrls = _three_gliders()
+        together = FleetLowctrl(ctrls) if fleet else None
+        commands = []
+        for k in range(6):
+            for i, c in enumerate(ctrls):
+                c.set_setpoint([0.25 + 0.04 * i, 0.0, 0.3 * (-1) ** (k + i)])
+            ctrls[1].fault = LowLevelFault(recoverable=True) if k in (2, 3) else None
+            for _ in range(20):
+                if fleet:
+                    plant.set_commands(together.tick(ctrls[0].dt))
+                else:
+                    for i, c in enumerate(ctrls):
+                        plant.set_command(i, c.tick())
+                plant.advance(ctrls[0].dt)
+                commands.append(plant.snapshot()["command"].copy())
+        runs.append((np.array(commands), plant.poses(), [c.mode for c in ctrls]))
+    (c0, p0, m0), (c1, p1, m1) = runs
+    assert np.array_equal(c0, c1) and np.array_equal(p0, p1) and m0 == m1
+    assert np.ptp(c0[:, 1, 2]) > 100  # the pumps really moved, the failed one too after it
+
+
+def test_plant_set_commands_names_the_vehicle_with_a_bad_command():
+    plant, ctrls = _three_gliders()
+    bad = np.zeros((3, 3))
+    bad[2, 1] = np.nan
+    with pytest.raises(ValueError, match="command of c must be 3 finite numbers"):
+        plant.set_commands(bad)
+    with pytest.raises(ValueError, match=r"shape \(3, 3\)"):
+        plant.set_commands(np.zeros((2, 3)))
 
 
 def test_a_bad_gains_file_names_the_file_and_the_field(tmp_path, gains):

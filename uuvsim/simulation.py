@@ -161,6 +161,11 @@ class Simulation:
         n = len(sc.vehicles)
         self.names = sc.vehicle_names
         self.plant, lowctrls, lowctrl_dt = build_plant(sc, units)
+        self.fleet_lowctrl = None  # every glider's LOWCTRL sample in one call (the hot loop)
+        if sc.plant.kind == "mujoco":
+            from controllers.lowctrl import FleetLowctrl
+
+            self.fleet_lowctrl = FleetLowctrl(lowctrls)
         self.ticks = max(1, int(round(units.sample_s / lowctrl_dt)))
         self.lowctrl_dt = units.sample_s / self.ticks
         self.lan = build_lan(sc, units)
@@ -330,8 +335,12 @@ class Simulation:
                 )
                 record.add_readings(k, readings)
                 for _ in range(self.ticks):
-                    for agent in self.agents:
-                        self.plant.set_command(agent.index - 1, agent.lowctrl.tick(self.lowctrl_dt))
+                    if self.fleet_lowctrl is not None:
+                        self.plant.set_commands(self.fleet_lowctrl.tick(self.lowctrl_dt))
+                    else:
+                        for agent in self.agents:
+                            command = agent.lowctrl.tick(self.lowctrl_dt)
+                            self.plant.set_command(agent.index - 1, command)
                     self.plant.advance(self.lowctrl_dt)
                     if on_tick is not None:
                         on_tick(self, k, self.plant.time)

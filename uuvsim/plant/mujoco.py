@@ -226,6 +226,7 @@ class MujocoPlant(Plant):
         self._qadr = m.jnt_qposadr[root]
         self._pos_index = self._qadr[:, None] + np.arange(3)  # qpos entries of the positions
         self._dadr = m.jnt_dofadr[root]
+        self._vel_index = self._dadr[:, None] + np.arange(3)  # qvel entries of the velocities
         self._rudder_q = m.jnt_qposadr[[jid(i, "rudder") for i in range(n)]]
         self._battery_q = m.jnt_qposadr[[jid(i, "battery") for i in range(n)]]
         self._act = np.array(
@@ -270,6 +271,16 @@ class MujocoPlant(Plant):
             raise ValueError(f"command of {self.names[i]} must be 3 finite numbers, got {command}")
         np.minimum(np.maximum(c, self._lo[i]), self._hi[i], out=self._command[i])
 
+    def set_commands(self, commands) -> None:
+        """Hold ``commands`` (n, 3) on every vehicle, as :meth:`set_command` does for one."""
+        c = np.asarray(commands, float)
+        if c.shape != self._command.shape:
+            raise ValueError(f"commands must have shape {self._command.shape}, got {c.shape}")
+        if not np.isfinite(c.sum()):
+            i = int(np.flatnonzero(~np.isfinite(c).all(axis=1))[0])
+            raise ValueError(f"command of {self.names[i]} must be 3 finite numbers, got {c[i]}")
+        np.minimum(np.maximum(c, self._lo), self._hi, out=self._command)
+
     def advance(self, dt: float) -> None:
         """Advance by ``dt`` seconds in physics steps; the clock never drifts from the sum."""
         self._t_target += dt
@@ -289,7 +300,7 @@ class MujocoPlant(Plant):
 
     def velocity_through_water(self) -> np.ndarray:
         """Horizontal velocity of each hull through the water, world frame (n, 2) [m/s]."""
-        vel = self.data.qvel[self._dadr[:, None] + np.arange(2)]
+        vel = self.data.qvel[self._vel_index[:, :2]]
         return vel - self._current_at_vehicles()
 
     # -- extra read-outs and fault hooks -----------------------------------------------------
@@ -424,6 +435,15 @@ class MujocoPlant(Plant):
         )  # fmt: skip
         return out
 
+    def flight_data_fleet(self, out: np.ndarray) -> np.ndarray:
+        """:meth:`flight_data` of every vehicle, row ``i`` of ``out`` (n, len(FLIGHT_FIELDS))."""
+        d = self.data
+        mujoco_kernels.flight_data_fleet(
+            d.qpos, d.qvel, self._qadr, self._dadr, self._rudder_q, self._battery_q,
+            self._current_at_vehicles(), self._setpoint, out,
+        )  # fmt: skip
+        return out
+
     def sensor(self, i: int, name: str) -> np.ndarray:
         """Return the reading of MJCF sensor ``name`` (e.g. ``"imu_gyro"``) of vehicle ``i``."""
         return self.data.sensor(f"{self.names[i]}/{name}").data.copy()
@@ -459,7 +479,7 @@ class MujocoPlant(Plant):
         present velocity), and held: second-order accurate in the stretch's length.
         """
         d, half = self.data, 0.5 * steps * self.model.opt.timestep
-        pos = d.qpos[self._pos_index] + half * d.qvel[self._dadr[:, None] + np.arange(3)]
+        pos = d.qpos[self._pos_index] + half * d.qvel[self._vel_index]
         cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], d.time + half)
         self._current_stretch[:, 0], self._current_stretch[:, 1] = cu, cv
         m = self.model

@@ -220,4 +220,18 @@ def flight_data(qpos, qvel, a, d, rudder_q, battery_q, current, pump_cc, out):
     out[12], out[13], out[14] = qpos[rudder_q], qpos[battery_q], pump_cc
 
 
+@njit(cache=True)
+def flight_data_fleet(qpos, qvel, qadr, dadr, rudder_q, battery_q, current, setpoint, out):
+    """:func:`flight_data` of every vehicle, row ``i`` of ``out`` (n, len(FLIGHT_FIELDS)).
+
+    ``current`` is (n, 2) at each vehicle, ``setpoint`` the plant's (n, 3) set-points (the pump
+    column is the buoyancy engine's state).
+    """
+    for i in range(qadr.shape[0]):
+        flight_data(
+            qpos, qvel, qadr[i], dadr[i], rudder_q[i], battery_q[i], current[i],
+            setpoint[i, 2], out[i],
+        )  # fmt: skip
+
+
 drop_stale(apply_forces, __file__, [hydrodynamics.__file__])
