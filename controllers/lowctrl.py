@@ -241,8 +241,19 @@ class GliderLowLevelController:
         st["ref0"] = f[core.HEADING]  # hold the present heading (ref_turn, ref_span = 0)
         st["speed_ref"] = self._speed_limits()[0]
         self._emergency = False
-        # Load (or on a new machine compile) the compiled tick now, during set-up.
+        # Load (or on a new machine compile) the compiled ticks now, during set-up.
         core.tick(self._state.copy(), self._gains, plant.flight_data(index), self.dt, self._out)
+        core.tick_failed(self._state.copy(), plant.flight_data(index), self._out)
+
+    def _bind(self, state_row: np.ndarray, gains_row: np.ndarray) -> None:
+        """Keep the state and gains in rows of a fleet's arrays (see :class:`FleetLowctrl`).
+
+        ``state_row`` and ``gains_row`` are one-row slices (views) of the fleet's arrays; the
+        present values are copied in first. A copy of the controller (``copy.deepcopy``,
+        pickling) no longer shares the fleet's rows.
+        """
+        state_row[0], gains_row[0] = self._state[0], self._gains[0]
+        self._state, self._gains = state_row, gains_row
 
     def _gains_record(self) -> np.ndarray:
         """Gains and limits as the compiled tick reads them."""
@@ -296,8 +307,8 @@ class GliderLowLevelController:
             The normalised control the formation layer should take as applied: the setpoint
             within what the glider can fly (v inside the speed envelope, s = 0, w within the
             turn-rate limit) with v replaced by the forward movement predicted for the sample
-            (:meth:`predict_forward`), or zeros while LOWCTRL is failed or the glider floats at
-            the surface.
+            (:meth:`predict_forward`; with ``track = "course"`` the commanded one), or zeros
+            while LOWCTRL is failed or the glider floats at the surface.
         """
         sp = np.asarray(setpoint, float)
         ts = self.units.sample_s
@@ -317,7 +328,10 @@ class GliderLowLevelController:
         w = float(np.clip(sp[2], -w_max, w_max))
         start = self._tracked_heading()
         self._ramp(start, start + w, v, ts)
-        return np.array([self.predict_forward(v, ts) / self.units.length_m, 0.0, w])
+        # the model flies through the water; with track = "course" v is over ground, which it
+        # does not model, so the commanded movement stands
+        forward = self.predict_forward(v, ts) if self.track == "heading" else v * ts
+        return np.array([forward / self.units.length_m, 0.0, w])
 
     def predict_forward(self, speed: float, duration: float) -> float:
         """The horizontal distance [m] through the water flown in ``duration`` s at ``speed``.
@@ -433,10 +447,6 @@ class GliderLowLevelController:
 
     # -- helpers -----------------------------------------------------------------------------
 
-    def _command(self) -> np.ndarray:
-        st = self._state[0]
-        return np.array([st["cmd_rudder"], st["cmd_battery"], st["cmd_pump"]])
-
     def _speed_limits(self) -> tuple[float, float]:
         sg = self.gains.speed
         return sg.k_horizontal * np.sqrt(sg.min_pump_cc), sg.k_horizontal * np.sqrt(sg.max_pump_cc)
@@ -471,7 +481,8 @@ class FleetLowctrl:
     The controllers keep their interface: their state and gains become rows of one array
     each (views, so what ``set_setpoint`` writes is what the fleet tick reads), the flight data
     of every glider are read in one call, and :meth:`tick` does what calling each controller's
-    ``tick`` in turn does, to the bit.
+    ``tick`` in turn does, to the bit. A fleet built later over the same controllers takes
+    their state over, and the earlier one no longer drives them.
 
     Parameters
     ----------
@@ -485,20 +496,36 @@ class FleetLowctrl:
             c.plant is not plant for c in controllers
         ):
             raise ValueError("FleetLowctrl needs one controller per vehicle of one plant, in order")
-        self.controllers = controllers
+        self.controllers = list(controllers)
         self.plant = plant
         n = len(controllers)
         self._states = np.zeros(n, core.STATE)
         self._gains = np.zeros(n, core.GAINS)
         for i, c in enumerate(controllers):
-            self._states[i], self._gains[i] = c._state[0], c._gains[0]
-            c._state, c._gains = self._states[i : i + 1], self._gains[i : i + 1]
+            c._bind(self._states[i : i + 1], self._gains[i : i + 1])
         self._flights = np.empty((n, len(FLIGHT_FIELDS)))
         self._failed = np.zeros(n, bool)
         self._out = np.empty((n, 3))
+        # Load (or on a new machine compile) the compiled fleet tick now, during set-up.
+        flights = plant.flight_data_fleet(np.empty_like(self._flights))
+        dt = controllers[0].dt
+        core.tick_fleet(self._states.copy(), self._gains, flights, self._failed, dt, self._out)
+
+    def drives(self, controllers) -> bool:
+        """Whether this fleet ticks exactly these controllers (the same objects, in order)."""
+        return len(controllers) == len(self.controllers) and all(
+            a is b for a, b in zip(controllers, self.controllers, strict=True)
+        )
 
     def tick(self, dt: float) -> np.ndarray:
-        """One LOWCTRL sample of every glider; their commands (n, 3), as ``plant.set_commands``."""
+        """One LOWCTRL sample of every glider.
+
+        Returns
+        -------
+        ndarray (n, 3)
+            The commands, as ``plant.set_commands`` takes them: the fleet's own buffer,
+            overwritten by the next tick (copy it to keep it).
+        """
         for i, c in enumerate(self.controllers):
             self._failed[i] = c.fault is not None
         self.plant.flight_data_fleet(self._flights)

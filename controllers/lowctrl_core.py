@@ -8,10 +8,11 @@ The design is described in the ``controllers.lowctrl`` module docstring; this mo
 same design written so that Numba compiles it, since a fleet runs it some 600 times per
 formation sample and Python's per-call costs would otherwise exceed the physics.
 
-State and gains are one-element NumPy record arrays (:data:`STATE`, :data:`GAINS`), so both
-Python and the compiled code read them by field name. Flight data follow
-:data:`uuvsim.plant.mujoco_kernels.FLIGHT_FIELDS`. The Numba cache is dropped when the modules
-whose code or constants the tick compiles in change (:mod:`uuvsim.compiled`).
+State and gains are NumPy record arrays (:data:`STATE`, :data:`GAINS`), one element per
+controller (or one row of a fleet's arrays), so both Python and the compiled code read them by
+field name. Flight data follow :data:`uuvsim.plant.mujoco_kernels.FLIGHT_FIELDS`. The Numba
+cache is dropped when the modules whose code or constants the tick compiles in change
+(:mod:`uuvsim.compiled`).
 """
 
 from __future__ import annotations

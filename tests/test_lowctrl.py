@@ -161,6 +161,19 @@ def test_the_fleet_tick_flies_as_each_controller_does_to_the_bit():
     assert np.ptp(c0[:, 1, 2]) > 100  # the pumps really moved, the failed one too after it
 
 
+def test_a_replaced_lowctrl_is_the_one_the_simulation_flies():
+    from uuvsim.scenario import load_scenario, scenario_path
+    from uuvsim.simulation import Simulation
+
+    sim = Simulation(load_scenario(scenario_path("paper_sect5_mujoco"), ["mission.samples=2"]))
+    old = sim.agents[0].lowctrl
+    new = GliderLowLevelController(sim.plant, 0, old.units, old.gains, old.depth_band, old.dt)
+    sim.agents[0].lowctrl = new
+    sim.run()
+    assert sim.fleet_lowctrl.drives([a.lowctrl for a in sim.agents])
+    assert new._state[0]["ref_t"] > 0 and old._state[0]["ref_t"] == 0  # only the new one ticked
+
+
 def test_plant_set_commands_names_the_vehicle_with_a_bad_command():
     plant, ctrls = _three_gliders()
     bad = np.zeros((3, 3))

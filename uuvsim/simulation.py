@@ -165,7 +165,7 @@ class Simulation:
         if sc.plant.kind == "mujoco":
             from controllers.lowctrl import FleetLowctrl
 
-            self.fleet_lowctrl = FleetLowctrl(lowctrls)
+            self.fleet_lowctrl = FleetLowctrl(lowctrls)  # built now, so compiled in set-up
         self.ticks = max(1, int(round(units.sample_s / lowctrl_dt)))
         self.lowctrl_dt = units.sample_s / self.ticks
         self.lan = build_lan(sc, units)
@@ -280,6 +280,7 @@ class Simulation:
         reconfigs: list[Reconfiguration] = []
         drops: list[DropEvent] = []
         n = len(self.names)
+        fleet_lowctrl = self._lowctrl_fleet()
         t0 = time.perf_counter()
         interrupted = None
         stop = _InterruptFlag()
@@ -335,8 +336,8 @@ class Simulation:
                 )
                 record.add_readings(k, readings)
                 for _ in range(self.ticks):
-                    if self.fleet_lowctrl is not None:
-                        self.plant.set_commands(self.fleet_lowctrl.tick(self.lowctrl_dt))
+                    if fleet_lowctrl is not None:
+                        self.plant.set_commands(fleet_lowctrl.tick(self.lowctrl_dt))
                     else:
                         for agent in self.agents:
                             command = agent.lowctrl.tick(self.lowctrl_dt)
@@ -371,6 +372,25 @@ class Simulation:
                 self.wan,
             )
         return self._result
+
+    def _lowctrl_fleet(self):
+        """The fleet tick of the agents' LOWCTRLs, or None to tick them one by one.
+
+        Rebuilt if an agent's LOWCTRL has been replaced since set-up; None unless every one is
+        a glider's on this plant.
+        """
+        if self.scenario.plant.kind != "mujoco":
+            return None
+        lowctrls = [a.lowctrl for a in self.agents]
+        if self.fleet_lowctrl is not None and self.fleet_lowctrl.drives(lowctrls):
+            return self.fleet_lowctrl
+        from controllers.lowctrl import FleetLowctrl, GliderLowLevelController
+
+        gliders = all(
+            isinstance(c, GliderLowLevelController) and c.plant is self.plant for c in lowctrls
+        )
+        self.fleet_lowctrl = FleetLowctrl(lowctrls) if gliders and lowctrls else None
+        return self.fleet_lowctrl
 
     def _truth(self, k: int) -> np.ndarray:
         q = self.units.pose_from_si(self.plant.poses())

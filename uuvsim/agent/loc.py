@@ -93,7 +93,7 @@ class Localization:
         self.gps_fixes = 0
         self.last_fix = 0  # sample of the main leader's newest GPS fix (0: the briefing's)
         self.last_step = None
-        self._last_meas: list[Measurement] = []  # the measurements of the last filter step
+        self._main_before = 0  # the main leader as this agent knew it at the last filter step
         self.filter_k = 0  # the sample the filter's state is for
         self.prior: tuple[np.ndarray, np.ndarray] | None = None  # (x, P) broadcast for k
         # the movements the last broadcast prior was predicted with, and which were guesses
@@ -145,12 +145,12 @@ class Localization:
         Every agent runs it (a hot standby, so that a new main leader takes over with a filter
         that has converged); only the main leader's estimate is broadcast and used, so the fleet
         navigates on one solution as in the paper. ``main_index`` is the main leader as this
-        agent knows it: a GPS fix from it is an emersion of the fleet's main leader
-        (:attr:`last_fix`). Returns the Estimate to broadcast, or None.
+        agent knows it at ``k``: a GPS fix of the main leader of its sample is an emersion of
+        the fleet's main leader (:attr:`last_fix`). Returns the Estimate to broadcast, or None.
         """
-        estimate = self._run_filter(k, knowledge, pairs_desired if main_leader else {})
-        if any(m.gps is not None and m.sender == main_index for m in self._last_meas):
-            self.last_fix = k - 1
+        # the fixes are of k-1: an emersion if they are of the main leader of k-1
+        main_then, self._main_before = self._main_before, main_index
+        estimate = self._run_filter(k, knowledge, pairs_desired if main_leader else {}, main_then)
         if not main_leader:
             return None
         self.nav_base = (k, estimate.poses.copy())
@@ -158,7 +158,7 @@ class Localization:
             self.nav_drift = np.array(estimate.drift)
         return estimate
 
-    def _run_filter(self, k: int, knowledge, pairs_desired: dict) -> Estimate:
+    def _run_filter(self, k: int, knowledge, pairs_desired: dict, main_then: int) -> Estimate:
         """Run the filter on the measurements of sample k-1 and return the new estimate.
 
         Parameters
@@ -169,6 +169,8 @@ class Localization:
             What LANCOM delivered (measurements of k-1 and the plans).
         pairs_desired : dict
             (leader, follower) -> desired horizontal distance, for the divergence guard.
+        main_then : int
+            The main leader at k-1, whose GPS fix of k-1 is an emersion.
         """
         if self.filter is None:
             start = self.navigation(k - 1, knowledge) if k > 0 else self.nav_base[1]
@@ -176,7 +178,8 @@ class Localization:
             self.filter = AdaptiveEkf(start.ravel(), p0, self.settings)
             self.filter_k = max(k - 1, 0)
         meas = [m for m in knowledge.measurements if m.k == k - 1]
-        self._last_meas = meas
+        if any(m.gps is not None and m.sender == main_then for m in meas):
+            self.last_fix = k - 1
         prior = self.filter  # at k = 0 the filter's state is the prior for k
         if k > 0:
             if self.filter_k < k - 1:
