@@ -19,7 +19,9 @@ sample time (``dt``, a divisor of Ts) with the glider's three actuators:
 * **Depth band**. Dive to the lower depth, climb to the upper, and inflect ahead of each limit
   by the distance the glider covers while the pump reverses, so the band is kept. The speed
   integrator is frozen while the pump reverses (the horizontal speed collapses then; integrating
-  it would wind up). ``depth_target_m = 0`` surfaces the glider: climb at full pump, then float.
+  it would wind up). ``depth_target_m = 0`` surfaces the glider: a climb at the speed asked
+  whose top is the surface (as a glider surfaces for its GPS fix), then float; ESCAPE climbs at
+  full pump.
 * **Limits**. Rudder, battery and pump commands are clipped to the model's travel and moved at
   most at its rate limits, as the plant does, so the anti-windup sees what is really applied.
 * **Movement predicted**. ``set_setpoint`` returns as "applied" the forward movement the glider
@@ -28,8 +30,9 @@ sample time (``dt``, a divisor of Ts) with the glider's three actuators:
   reaches the band less the reversal lead, and the horizontal speed lagging the steady glide of
   the pump volume) run from the vehicle's present depth, vertical speed, pump and speed. A speed
   step is flown only in part within a sample and an inflection costs the horizontal distance of
-  the pump's reversal; a surfacing climbs at full pump (some 0.46 m/s whatever FORMCTRL asked)
-  and stops at the surface. FORMCTRL's knowledge and LOC's prior carry the estimates with this.
+  the pump's reversal; a surfacing stops at the surface and floats until the pump is negative
+  again (ESCAPE's climb is at full pump, some 0.46 m/s whatever FORMCTRL asked). FORMCTRL's
+  knowledge and LOC's prior carry the estimates with this.
 * **Faults and ESCAPE**. With a fault (set by the fault injector) LOWCTRL's built-in test
   reports it and its integrators stop; the plant freezes the actuators. ``emergency=True`` (ESCAPE)
   surfaces the vehicle; with failed actuators it releases the emergency drop weight.
@@ -313,6 +316,8 @@ class GliderLowLevelController:
         sp = np.asarray(setpoint, float)
         ts = self.units.sample_s
         self._emergency = bool(emergency)
+        # an emersion is the top of a normal climb; only ESCAPE climbs at full pump
+        self._state[0]["full_climb"] = int(self._emergency)
         self._set_depth_target(depth_target_m)
         if self.fault is not None:
             if emergency:
@@ -340,15 +345,15 @@ class GliderLowLevelController:
         reference passes LOWCTRL's pre-filter, the pump moves at its rate limit to the
         feed-forward volume (its sign reversing at a predicted inflection, with the same lead as
         the compiled mode logic), and the horizontal speed lags the steady glide of the pump
-        volume by ``SPEED_LAG_S``; the depth follows at the glide slope tan(glide pitch). A
-        surfacing climbs at full pump whatever ``speed`` is; at the surface the glider floats
-        (no glide) until its pump has turned negative again.
+        volume by ``SPEED_LAG_S``; the depth follows at the glide slope tan(glide pitch). At
+        the surface the glider floats (no glide) until its pump has turned negative again; an
+        emergency climb (ESCAPE) is at full pump whatever ``speed`` is.
         """
         sg = self.gains.speed
         st = self._state[0]
         f = self.plant.flight_data(self.index, self._flight)
         upper, lower = float(st["band_upper"]), float(st["band_lower"])
-        rate, full = float(self._rate[2]), float(self._hi[2])  # LOWCTRL surfaces at the limit
+        rate, full = float(self._rate[2]), float(self._hi[2])  # floats (and escapes) at the limit
         slope = np.tan(np.radians(self.gains.pitch.glide_pitch_deg))
         steps = max(1, int(round(duration / PREDICT_STEP_S)))
         h = duration / steps
@@ -373,7 +378,8 @@ class GliderLowLevelController:
                 mode = "dive"
             sign = -1.0 if mode == "dive" else 1.0
             volume = min(max((v_ref / k_h) ** 2, lo_cc), hi_cc)
-            target = sign * (full if mode in ("surface", "surfaced") else volume)
+            full_pump = mode == "surfaced" or (mode == "surface" and self._emergency)
+            target = sign * (full if full_pump else volume)
             pump += min(max(target - pump, -rate * h), rate * h)
             if depth < core.SURFACE_DEPTH and pump > 0:
                 # buoyant at the surface: the hull breaks it and stops within about a second,

@@ -56,6 +56,7 @@ STATE = np.dtype(
         ("ref0", "f8"), ("ref_turn", "f8"), ("ref_span", "f8"), ("ref_t", "f8"),  # heading ramp
         ("speed_ref", "f8"),  # m/s, horizontal (ground along the track if course)
         ("mode", "i8"),  # index in MODES
+        ("full_climb", "i8"),  # 1: SURFACE climbs at full pump (ESCAPE), 0: at the speed asked
         ("band_upper", "f8"), ("band_lower", "f8"),  # m, the depth band flown now
         ("pitch_integral", "f8"), ("pitch_last", "f8"),  # pitch PID; last is NaN at first
     ]
@@ -174,7 +175,7 @@ def _vertical(s, g, f, dt):
         s.v_filtered += dt / (g.reference_tau + dt) * (v_want - s.v_filtered)
     v_ref = s.v_filtered
     sign = 1.0 if (s.mode == CLIMB or s.mode == SURFACE) else -1.0
-    if s.mode == SURFACE:
+    if s.mode == SURFACE and s.full_climb == 1:
         magnitude = g.hi_pump
     else:
         error = v_ref - np.hypot(f[WATER_X], f[WATER_Y])

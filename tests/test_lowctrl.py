@@ -135,6 +135,25 @@ def _three_gliders():
     return plant, ctrls
 
 
+def test_an_emersion_climbs_at_the_speed_asked_and_escape_at_full_pump():
+    pumps = {}
+    for emergency in (False, True):
+        plant = MujocoPlant([("g", "slocum", 0, 0, 0, 40.0)], timestep=DT, seabed_depth=200)
+        ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0))
+        ctrl.set_setpoint([0.15, 0.0, 0.0])
+        _fly(plant, ctrl, 60.0)
+        start = plant.depths()[0]
+        for _ in range(5):
+            ctrl.set_setpoint([0.15, 0.0, 0.0], depth_target_m=0.0, emergency=emergency)
+            _fly(plant, ctrl, 30.0)
+        assert ctrl.mode == "surface" and 1.0 < plant.depths()[0] < start  # on its way up
+        pumps[emergency] = plant.vehicle_state(0).pump_cc
+    full = ctrl.gains.speed.max_pump_cc
+    asked = (0.15 / ctrl.gains.speed.k_horizontal) ** 2  # the steady glide at 0.15 m/s
+    assert pumps[False] < 0.5 * full and abs(pumps[False] - asked) < 0.5 * asked
+    assert pumps[True] > 0.95 * full
+
+
 def test_the_fleet_tick_flies_as_each_controller_does_to_the_bit():
     # the same three gliders flown by their own ticks and by one fleet tick, with a turn, a
     # speed change, a fault (the failed path) and a recovery between the samples
@@ -232,8 +251,8 @@ def test_the_applied_movement_is_the_one_flown():
 
 
 def test_the_applied_movement_of_a_surfacing_is_the_one_flown():
-    # a surfacing climbs at full pump, far faster than the 0.1 asked, then floats; its dive
-    # back starts from rest: each sample's prediction is what the glider flies
+    # a surfacing climbs to the surface, stops and floats; its dive back starts from rest: each
+    # sample's prediction is what the glider flies
     plant = MujocoPlant([("g", "slocum", 0, 0, 0, 12.0)], timestep=DT, seabed_depth=200)
     units = FormationUnits(30.0, 30.0)
     ctrl = GliderLowLevelController(plant, 0, units, depth_band=(10.0, 30.0))
