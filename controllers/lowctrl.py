@@ -226,7 +226,6 @@ class GliderLowLevelController:
         if track not in ("heading", "course"):
             raise UserError(f"track {track!r}: expected 'heading' or 'course'")
         self.track = track
-        self.fault = None
         self._lo, self._hi, self._rate = plant.actuator_limits(index)
         self._gains = self._gains_record()
         self._state = np.zeros(1, core.STATE)
@@ -244,6 +243,7 @@ class GliderLowLevelController:
         st["ref0"] = f[core.HEADING]  # hold the present heading (ref_turn, ref_span = 0)
         st["speed_ref"] = self._speed_limits()[0]
         self._emergency = False
+        self.fault = None
         # Load (or on a new machine compile) the compiled ticks now, during set-up.
         core.tick(self._state.copy(), self._gains, plant.flight_data(index), self.dt, self._out)
         core.tick_failed(self._state.copy(), plant.flight_data(index), self._out)
@@ -343,63 +343,26 @@ class GliderLowLevelController:
 
         A small model of the dive cycle, run from the vehicle's present state: the speed
         reference passes LOWCTRL's pre-filter, the pump moves at its rate limit to the
-        feed-forward volume (its sign reversing at a predicted inflection, with the same lead as
-        the compiled mode logic), and the horizontal speed lags the steady glide of the pump
+        feed-forward volume (its sign reversing where the tick's own mode rule inflects), and
+        the horizontal speed lags the steady glide of the pump
         volume by ``SPEED_LAG_S``; the depth follows at the glide slope tan(glide pitch). At
         the surface the glider floats (no glide) until its pump has turned negative again; an
         emergency climb (ESCAPE) is at full pump whatever ``speed`` is.
         """
-        sg = self.gains.speed
-        st = self._state[0]
         f = self.plant.flight_data(self.index, self._flight)
-        upper, lower = float(st["band_upper"]), float(st["band_lower"])
-        rate, full = float(self._rate[2]), float(self._hi[2])  # floats (and escapes) at the limit
-        slope = np.tan(np.radians(self.gains.pitch.glide_pitch_deg))
-        steps = max(1, int(round(duration / PREDICT_STEP_S)))
-        h = duration / steps
-        mode, depth, pump = (
-            self._predicted_mode(lower),
-            float(f[core.DEPTH]),
-            float(f[core.PUMP_CC]),
+        # the compiled model (lowctrl_core.predict_forward); the speed through the water by
+        # math.hypot, whose last bit np.hypot does not always match
+        return core.predict_forward(
+            self._state,
+            self._gains,
+            f,
+            math.hypot(f[core.WATER_X], f[core.WATER_Y]),
+            float(speed),
+            float(duration),
+            self._emergency,
+            SPEED_LAG_S,
+            PREDICT_STEP_S,
         )
-        vz = abs(float(f[core.WATER_Z]))
-        v_h = math.hypot(f[core.WATER_X], f[core.WATER_Y])
-        v_ref = speed if np.isnan(st["v_filtered"]) else float(st["v_filtered"])
-        a = h / (sg.reference_tau + h)
-        distance = 0.0
-        # plain floats: this runs every sample for every vehicle
-        lo_cc, hi_cc, k_h = float(sg.min_pump_cc), float(sg.max_pump_cc), float(sg.k_horizontal)
-        for _ in range(steps):
-            v_ref += a * (speed - v_ref)
-            lead = abs(pump) / rate * vz
-            if mode == "dive" and depth >= lower - lead:
-                mode = "climb"
-            elif mode == "climb" and depth <= upper + lead:
-                mode = "dive"
-            sign = -1.0 if mode == "dive" else 1.0
-            volume = min(max((v_ref / k_h) ** 2, lo_cc), hi_cc)
-            full_pump = mode == "surfaced" or (mode == "surface" and self._emergency)
-            target = sign * (full if full_pump else volume)
-            pump += min(max(target - pump, -rate * h), rate * h)
-            if depth < core.SURFACE_DEPTH and pump > 0:
-                # buoyant at the surface: the hull breaks it and stops within about a second,
-                # then floats (no glide) until the pump is negative
-                v_new = 0.0
-            else:
-                v_new = v_h + h / SPEED_LAG_S * (k_h * math.sqrt(abs(pump)) - v_h)
-            depth = max(depth - math.copysign(1.0, pump) * slope * v_new * h, 0.0)
-            distance += 0.5 * (v_h + v_new) * h
-            v_h, vz = v_new, slope * v_new
-        return distance
-
-    def _predicted_mode(self, lower: float) -> str:
-        """The mode the first tick of the sample will be in, with the depth target just set."""
-        mode = self.mode
-        if lower <= 0 and mode in ("dive", "climb"):
-            return "surface"
-        if lower > 0 and mode in ("surface", "surfaced"):
-            return "dive"
-        return mode
 
     def set_reference(self, heading: float, speed: float, duration: float = 0.0) -> None:
         """Steer to ``heading`` [rad] (or course, see ``track``) at horizontal ``speed`` [m/s].
@@ -427,6 +390,16 @@ class GliderLowLevelController:
         else:
             core.tick(self._state, self._gains, f, dt, self._out)
         return self._out.copy()
+
+    @property
+    def fault(self):
+        """The fault set by the injector, or None; the compiled fleet tick reads its flag."""
+        return self._fault
+
+    @fault.setter
+    def fault(self, value) -> None:
+        self._fault = value
+        self._state[0]["failed"] = value is not None
 
     # -- read-outs ---------------------------------------------------------------------------
 
@@ -510,12 +483,11 @@ class FleetLowctrl:
         for i, c in enumerate(controllers):
             c._bind(self._states[i : i + 1], self._gains[i : i + 1])
         self._flights = np.empty((n, len(FLIGHT_FIELDS)))
-        self._failed = np.zeros(n, bool)
         self._out = np.empty((n, 3))
         # Load (or on a new machine compile) the compiled fleet tick now, during set-up.
         flights = plant.flight_data_fleet(np.empty_like(self._flights))
         dt = controllers[0].dt
-        core.tick_fleet(self._states.copy(), self._gains, flights, self._failed, dt, self._out)
+        core.tick_fleet(self._states.copy(), self._gains, flights, dt, self._out)
 
     def drives(self, controllers) -> bool:
         """Whether this fleet ticks exactly these controllers (the same objects, in order)."""
@@ -532,9 +504,6 @@ class FleetLowctrl:
             The commands, as ``plant.set_commands`` takes them: the fleet's own buffer,
             overwritten by the next tick (copy it to keep it).
         """
-        for i, c in enumerate(self.controllers):
-            self._failed[i] = c.fault is not None
         self.plant.flight_data_fleet(self._flights)
-        flights, failed = self._flights, self._failed
-        core.tick_fleet(self._states, self._gains, flights, failed, float(dt), self._out)
+        core.tick_fleet(self._states, self._gains, self._flights, float(dt), self._out)
         return self._out

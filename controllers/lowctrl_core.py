@@ -56,6 +56,7 @@ STATE = np.dtype(
         ("ref0", "f8"), ("ref_turn", "f8"), ("ref_span", "f8"), ("ref_t", "f8"),  # heading ramp
         ("speed_ref", "f8"),  # m/s, horizontal (ground along the track if course)
         ("mode", "i8"),  # index in MODES
+        ("failed", "i8"),  # 1: LOWCTRL has a fault (the fleet tick runs the failed path)
         ("full_climb", "i8"),  # 1: SURFACE climbs at full pump (ESCAPE), 0: at the speed asked
         ("band_upper", "f8"), ("band_lower", "f8"),  # m, the depth band flown now
         ("pitch_integral", "f8"), ("pitch_last", "f8"),  # pitch PID; last is NaN at first
@@ -118,23 +119,75 @@ def _water_reference(s, g):
 
 
 @njit(cache=True)
+def _band_mode(mode, lower):
+    """The mode once the depth band ``lower`` (<= 0: surface) has been taken in."""
+    if lower <= 0 and (mode == DIVE or mode == CLIMB):
+        return SURFACE
+    if lower > 0 and (mode == SURFACE or mode == SURFACED):
+        return DIVE
+    return mode
+
+
+@njit(cache=True)
+def _inflect(mode, depth, pump_cc, vz, rate_pump, upper, lower):
+    """The mode after an inflection due at ``depth`` in the band (``upper``, ``lower``).
+
+    Inflect early by the depth covered while the pump reverses (half the reversal time at the
+    vertical speed ``vz``), so that the band is kept rather than overshot.
+    """
+    reversal = 2 * abs(pump_cc) / rate_pump
+    lead = 0.5 * reversal * abs(vz)
+    if mode == DIVE and depth >= lower - lead:
+        return CLIMB
+    if mode == CLIMB and depth <= upper + lead:
+        return DIVE
+    return mode
+
+
+@njit(cache=True)
 def _update_mode(s, g, f):
+    s.mode = _band_mode(s.mode, s.band_lower)
     if s.band_lower <= 0:  # surface
-        if s.mode == DIVE or s.mode == CLIMB:
-            s.mode = SURFACE
         if s.mode == SURFACE and f[DEPTH] < SURFACE_DEPTH:
             s.mode = SURFACED
         return
-    if s.mode == SURFACE or s.mode == SURFACED:
-        s.mode = DIVE
-    # Inflect early by the depth covered while the pump reverses (half the reversal time at the
-    # present vertical speed), so that the band is kept rather than overshot.
-    reversal = 2 * abs(f[PUMP_CC]) / g.rate_pump
-    lead = 0.5 * reversal * abs(f[WATER_Z])
-    if s.mode == DIVE and f[DEPTH] >= s.band_lower - lead:
-        s.mode = CLIMB
-    elif s.mode == CLIMB and f[DEPTH] <= s.band_upper + lead:
-        s.mode = DIVE
+    s.mode = _inflect(
+        s.mode, f[DEPTH], f[PUMP_CC], f[WATER_Z], g.rate_pump, s.band_upper, s.band_lower
+    )
+
+
+@njit(cache=True)
+def predict_forward(state, gains, f, v_h, speed, duration, emergency, speed_lag, step_s):
+    """The horizontal distance [m] through the water flown in ``duration`` s at ``speed``.
+
+    See :meth:`controllers.lowctrl.GliderLowLevelController.predict_forward`; ``v_h`` is the
+    present horizontal speed through the water [m/s], ``emergency`` an ESCAPE climb.
+    """
+    s, g = state[0], gains[0]
+    slope = np.tan(g.glide_pitch)
+    steps = max(1, int(round(duration / step_s)))
+    h = duration / steps
+    mode = _band_mode(s.mode, s.band_lower)
+    depth, pump, vz = f[DEPTH], f[PUMP_CC], abs(f[WATER_Z])
+    v_ref = speed if np.isnan(s.v_filtered) else s.v_filtered
+    a = h / (g.reference_tau + h)
+    rate, distance = g.rate_pump, 0.0
+    for _ in range(steps):
+        v_ref += a * (speed - v_ref)
+        mode = _inflect(mode, depth, pump, vz, rate, s.band_upper, s.band_lower)
+        sign = -1.0 if mode == DIVE else 1.0
+        volume = min(max((v_ref / g.k_horizontal) ** 2, g.min_pump), g.max_pump)
+        full_pump = mode == SURFACED or (mode == SURFACE and emergency)
+        target = sign * (g.hi_pump if full_pump else volume)
+        pump += min(max(target - pump, -rate * h), rate * h)
+        if depth < SURFACE_DEPTH and pump > 0:
+            v_new = 0.0  # buoyant at the surface: floats (no glide) until the pump is negative
+        else:
+            v_new = v_h + h / speed_lag * (g.k_horizontal * np.sqrt(abs(pump)) - v_h)
+        depth = max(depth - np.copysign(1.0, pump) * slope * v_new * h, 0.0)
+        distance += 0.5 * (v_h + v_new) * h
+        v_h, vz = v_new, slope * v_new
+    return distance
 
 
 @njit(cache=True)
@@ -234,14 +287,15 @@ def tick_failed(state, f, out):
 
 
 @njit(cache=True)
-def tick_fleet(states, gains, flights, failed, dt, outs):
+def tick_fleet(states, gains, flights, dt, outs):
     """One LOWCTRL sample of a fleet: :func:`tick` or :func:`tick_failed` of vehicle ``i``.
 
-    ``states`` and ``gains`` are (n,) record arrays, ``flights`` (n, len(FLIGHT_FIELDS)),
-    ``failed`` (n,) booleans and ``outs`` (n, 3), row ``i`` that of vehicle ``i``.
+    ``states`` and ``gains`` are (n,) record arrays (a state's ``failed`` flag picks the
+    path), ``flights`` (n, len(FLIGHT_FIELDS)) and ``outs`` (n, 3), row ``i`` that of vehicle
+    ``i``.
     """
     for i in range(states.shape[0]):
-        if failed[i]:
+        if states[i].failed:
             _failed_one(states[i], flights[i], outs[i])
         else:
             _tick_one(states[i], gains[i], flights[i], dt, outs[i])

@@ -162,10 +162,6 @@ class Simulation:
         self.names = sc.vehicle_names
         self.plant, lowctrls, lowctrl_dt = build_plant(sc, units)
         self.fleet_lowctrl = None  # every glider's LOWCTRL sample in one call (the hot loop)
-        if sc.plant.kind == "mujoco":
-            from controllers.lowctrl import FleetLowctrl
-
-            self.fleet_lowctrl = FleetLowctrl(lowctrls)  # built now, so compiled in set-up
         self.ticks = max(1, int(round(units.sample_s / lowctrl_dt)))
         self.lowctrl_dt = units.sample_s / self.ticks
         self.lan = build_lan(sc, units)
@@ -214,6 +210,7 @@ class Simulation:
         self.assignment = dict(self.plan.assignment)
         self.tree = self.plan.tree
         self.v0 = copy.deepcopy(self.plan.virtual_leader)
+        self._lowctrl_fleet()  # built now, so compiled in set-up
 
     def _launch_fixes(self) -> np.ndarray:
         """The GPS fixes of the whole fleet at the surface before the dive (COM's briefing)."""

@@ -353,9 +353,11 @@ class Agent:
         if not relative:
             return np.zeros((0, 2))
         # eq. (2) for each, from its configuration in this vehicle's frame, without its turn
-        moves = [self.knowledge.predicted_controls(j, k)[0] * [1.0, 1.0, 0.0] for j in relative]
         return np.array(
-            [unicycle_step(d, u)[:2] for d, u in zip(relative.values(), moves, strict=True)]
+            [
+                unicycle_step(d, self.knowledge.predicted_controls(j, k)[0])[:2]
+                for j, d in relative.items()
+            ]
         )
 
     def _formctrl(self, k: int, nav) -> tuple[np.ndarray, np.ndarray]:
