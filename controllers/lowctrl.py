@@ -66,6 +66,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from controllers import lowctrl_core as core
+from controllers import lowctrl_flight
 from uuvsim.errors import UserError
 from uuvsim.plant.mujoco_kernels import FLIGHT_FIELDS
 
@@ -488,6 +489,7 @@ class FleetLowctrl:
         flights = plant.flight_data_fleet(np.empty_like(self._flights))
         dt = controllers[0].dt
         core.tick_fleet(self._states.copy(), self._gains, flights, dt, self._out)
+        self.fly(0, dt)
 
     def drives(self, controllers) -> bool:
         """Whether this fleet ticks exactly these controllers (the same objects, in order)."""
@@ -507,3 +509,18 @@ class FleetLowctrl:
         self.plant.flight_data_fleet(self._flights)
         core.tick_fleet(self._states, self._gains, self._flights, float(dt), self._out)
         return self._out
+
+    def fly(self, ticks: int, dt: float) -> bool:
+        """``ticks`` samples of :meth:`tick`, the plant advancing ``dt`` after each, compiled.
+
+        The same flight as ticking and advancing the plant ``ticks`` times, to the bit, in one
+        call (:mod:`controllers.lowctrl_flight`), when the plant can fly it so (a current that
+        is steady and varies with depth only).
+
+        Returns
+        -------
+        bool
+            Whether it was flown; if not, nothing was done: tick and advance one by one.
+        """
+        arrays = (self._states, self._gains, self._flights, self._out)
+        return self.plant.fly(lowctrl_flight.fly, ticks, dt, arrays)

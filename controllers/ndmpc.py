@@ -117,6 +117,29 @@ def nearest(neighbours: np.ndarray, m: int) -> np.ndarray:
     return np.argsort(np.einsum("ij,ij->i", xy, xy), kind="stable")[:m]
 
 
+class _InPlace:
+    """A CasADi function of dense inputs evaluated on its own arrays, for the hot path.
+
+    A plain call converts every argument to and from CasADi's matrices (some 30 µs for the
+    slacks below); this evaluates the same function on NumPy arrays in place. The inputs are
+    taken flat, in CasADi's column-major order.
+    """
+
+    def __init__(self, function: ca.Function):
+        self._in = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
+        self._out = np.zeros(function.nnz_out(0))
+        self._buffer, self._eval = function.buffer()
+        for i, a in enumerate(self._in):
+            self._buffer.set_arg(i, memoryview(a))
+        self._buffer.set_res(0, memoryview(self._out))
+
+    def __call__(self, *args: np.ndarray) -> np.ndarray:
+        for a, value in zip(self._in, args, strict=True):
+            a[:] = value
+        self._eval()
+        return self._out.copy()
+
+
 def _rot(a):
     c, s = ca.cos(a), ca.sin(a)
     return c, s
@@ -302,7 +325,7 @@ class NdmpcProblem:
             raise ValueError(f"unknown ND-MPC solver {s.solver!r}: expected 'ipopt' or 'sqp'")
         # The smallest slacks that satisfy their constraints at a guess: starting the solver there
         # saves the SQP method iterations spent recovering from a needlessly infeasible start.
-        self._slacks_at = ca.Function("slacks_at", [U, params], [ca.vertcat(*shortfall)])
+        self._slacks_at = _InPlace(ca.Function("slacks_at", [U, params], [ca.vertcat(*shortfall)]))
 
     def terminal_stage(self, plan, d, d_ref, leader_plan, prev_plan) -> float:
         """Left side of (20) for ``plan``'s last control (needs stability != 'off')."""
@@ -393,18 +416,20 @@ class NdmpcProblem:
             else why none does.
         """
         s = self.settings
-        now = np.sum(nb[:, :2] ** 2, axis=1)
-        clearance = np.minimum(s.safety_distance**2, now * (1.0 - 1e-9) ** 2)
-        lo = np.maximum(s.lower, u_last - s.max_increment)
-        hi = np.minimum(s.upper, u_last + s.max_increment)
-        if np.any(lo > hi):
-            return clearance, "the last control is farther from the bounds than one increment"
-        lo, hi = lo[:2], hi[:2]
-        far = np.where(np.abs(nb[:, :2] - lo) >= np.abs(nb[:, :2] - hi), lo, hi)
-        best = np.sum((nb[:, :2] - far) ** 2, axis=1)
-        if np.any(best < clearance):
-            return clearance, "no admissible first move keeps (22) for a neighbour"
-        return clearance, ""
+        safety, shrink = s.safety_distance**2, (1.0 - 1e-9) ** 2
+        # on Python floats: a handful of neighbours, every solve of every agent
+        clearance = [min(safety, (x * x + y * y) * shrink) for x, y in nb[:, :2].tolist()]
+        lo = np.maximum(s.lower, u_last - s.max_increment).tolist()
+        hi = np.minimum(s.upper, u_last + s.max_increment).tolist()
+        if any(a > b for a, b in zip(lo, hi, strict=True)):
+            why = "the last control is farther from the bounds than one increment"
+            return np.array(clearance), why
+        for (x, y), keep in zip(nb[:, :2].tolist(), clearance, strict=True):
+            fx = lo[0] if abs(x - lo[0]) >= abs(x - hi[0]) else hi[0]
+            fy = lo[1] if abs(y - lo[1]) >= abs(y - hi[1]) else hi[1]
+            if (x - fx) ** 2 + (y - fy) ** 2 < keep:
+                return np.array(clearance), "no admissible first move keeps (22) for a neighbour"
+        return np.array(clearance), ""
 
     def solve(
         self,
@@ -496,7 +521,7 @@ class NdmpcProblem:
                 stability_violation=0.0,
                 solve_ms=1e3 * (time.perf_counter() - t0),
             )
-        slacks = np.asarray(self._slacks_at(x0.reshape(p, 3).T, params)).ravel()
+        slacks = self._slacks_at(x0, params)  # x0 is U (3, p) in column-major order
         x0 = np.append(x0, np.clip(slacks, self._lbx[3 * p :], self._ubx[3 * p :]))
         t0 = time.perf_counter()
         lam_x0, lam_g0 = (None, None) if multipliers is None else multipliers

@@ -59,7 +59,7 @@ def test_a_vehicle_in_fault_is_predicted_stopped_until_it_recovers():
 
 def test_cfault_declares_after_more_than_p_missing_broadcasts():
     det = CommFaultDetector(own=1, horizon=5, delay=1)
-    last_heard = {1: 0, 2: 14}
+    last_heard = np.array([-1, 0, 14])  # by vehicle, entry 0 unused
     # V2's last broadcast is from k = 14; at k, broadcasts 15 .. k-1 are missing
     declared_at = None
     for k in range(15, 30):
@@ -78,8 +78,8 @@ def test_cfault_self_test_agrees_with_the_others():
     k_fail = 15
     for k in range(k_fail, 30):
         # its own broadcasts stopped reaching it when they stopped reaching the others
-        a = silent.update(k, {1: k - 1, 2: k_fail - 1}, [1, 2])
-        b = other.update(k, {2: k_fail - 1, 1: k - 1}, [1, 2])
+        a = silent.update(k, np.array([-1, k - 1, k_fail - 1]), [1, 2])
+        b = other.update(k, np.array([-1, k - 1, k_fail - 1]), [1, 2])
         assert a == b
         if a:
             assert k == k_fail + 7
@@ -95,7 +95,7 @@ def test_a_modem_back_just_as_the_others_declare_it_still_agrees():
     k_fail, k_declare = 15, 22
     for k in range(k_fail, k_declare + 1):
         # its modem works again at k_declare, but nothing it sends has been heard yet
-        record = {1: k - 1, 2: k_fail - 1}
+        record = np.array([-1, k - 1, k_fail - 1])
         a = silent.update(k, record, [1, 2])
         b = other.update(k, record, [1, 2])
         assert a == b

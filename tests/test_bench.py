@@ -14,6 +14,7 @@ def test_bench_json_structure_on_a_tiny_configuration():
         scaling_samples=4,
         scaling_runs=2,
         mujoco_samples=1,
+        mujoco_runs=2,
     )
     report = json.loads(json.dumps(run_bench(config)))
     mpc = report["mpc"]
@@ -26,10 +27,12 @@ def test_bench_json_structure_on_a_tiny_configuration():
     assert mj["steps"] == 600  # one 30 s sample at 0.05 s
     assert mj["raw_contacts"] == 0  # the raw steps are of gliders in open water, like the mission
     assert abs(mj["ratio"] - mj["full_steps_per_s"] / mj["raw_steps_per_s"]) < 1e-12
+    assert len(mj["runs_full_steps_per_s"]) == len(mj["runs_raw_steps_per_s"]) == 2
     assert [row["n"] for row in report["scaling"]] == [2, 3]
     for row in report["scaling"]:
         assert row["per_agent_ms"] > 0 and row["total_s"] > 0
-        assert len(row["runs_per_agent_ms"]) == 2
+        # each turn repeats a smaller fleet to about the agent-samples of the largest
+        assert len(row["runs_per_agent_ms"]) == 2 * {2: 2, 3: 1}[row["n"]]
         assert min(row["runs_per_agent_ms"]) <= row["per_agent_ms"] <= max(row["runs_per_agent_ms"])
         assert abs(row["per_agent_ms"] * row["n"] * row["samples"] / 1e3 - row["total_s"]) < 1e-9
     assert "Scaling" in format_table(report)

@@ -180,6 +180,72 @@ def test_the_fleet_tick_flies_as_each_controller_does_to_the_bit():
     assert np.ptp(c0[:, 1, 2]) > 100  # the pumps really moved, the failed one too after it
 
 
+def _shear(plant):
+    # a current that changes with depth (0.1 m/s of shear over the 10-50 m band): the compiled
+    # flight reads it from a table, tick by tick it is read in Python
+    plant.current = CurrentField.from_config(
+        {"kind": "profile", "depth": [0, 10, 50], "u": [0.12, 0.1, 0.0], "v": [0.0, 0.02, 0.05]}
+    )
+    plant.restore(plant.snapshot())  # hold the new field from the start
+
+
+def test_a_sample_flown_in_one_compiled_call_is_the_flight_tick_by_tick_to_the_bit():
+    # six samples of 20 ticks, with turns, a fault and a recovery (the failed path), the
+    # water track integrated over each sample, in a current that changes with depth
+    runs = []
+    for compiled in (False, True):
+        plant, ctrls = _three_gliders()
+        _shear(plant)
+        fleet, dt = FleetLowctrl(ctrls), ctrls[0].dt
+        tracks, commands = [], []
+        for k in range(6):
+            plant.reset_water_track()
+            for i, c in enumerate(ctrls):
+                c.set_setpoint([0.25 + 0.04 * i, 0.0, 0.3 * (-1) ** (k + i)])
+            ctrls[1].fault = LowLevelFault(recoverable=True) if k in (2, 3) else None
+            if compiled:
+                assert fleet.fly(20, dt)
+            else:
+                for _ in range(20):
+                    plant.set_commands(fleet.tick(dt))
+                    plant.advance(dt)
+            tracks.append(plant.water_track())
+            commands.append(plant.snapshot()["command"].copy())
+        state = np.concatenate([plant.data.qpos, plant.data.qvel, [plant.time]])
+        runs.append((state, np.array(tracks), np.array(commands), [c.mode for c in ctrls]))
+    (s0, t0, c0, m0), (s1, t1, c1, m1) = runs
+    assert np.array_equal(s0, s1) and np.array_equal(t0, t1) and np.array_equal(c0, c1)
+    assert m0 == m1
+    assert np.ptp(c0[:, 1, 2]) > 100 and np.ptp(t0[:, :, 0]) > 1.0  # they really flew
+
+
+def test_the_compiled_flight_leaves_a_changing_current_to_the_tick_by_tick_loop():
+    plant, ctrls = _three_gliders()
+    plant.current = CurrentField.from_config(
+        {"kind": "tidal", "u": 0.05, "constituents": [{"u_amp": 0.1, "period": 44700.0}]}
+    )
+    before = plant.snapshot()["mujoco"]
+    assert not FleetLowctrl(ctrls).fly(20, ctrls[0].dt)
+    assert np.array_equal(plant.snapshot()["mujoco"], before) and plant.time == 0.0
+
+
+def test_the_compiled_flight_stops_on_a_bad_command_or_an_instability(tmp_path, monkeypatch):
+    from uuvsim.errors import SimulationError
+
+    plant, ctrls = _three_gliders()
+    fleet = FleetLowctrl(ctrls)
+    assert fleet.fly(4, ctrls[0].dt) and plant.time == pytest.approx(2.0)
+    ctrls[2]._state[0]["cmd_pump"] = np.nan
+    with pytest.raises(ValueError, match="command of c must be 3 finite numbers"):
+        fleet.fly(4, ctrls[0].dt)
+    assert plant.time == pytest.approx(2.0)  # stopped before stepping
+    ctrls[2]._state[0]["cmd_pump"] = 0.0
+    monkeypatch.chdir(tmp_path)  # MuJoCo appends its warning to MUJOCO_LOG.TXT in the cwd
+    plant.data.qvel[0] = 1e11
+    with pytest.raises(SimulationError, match="unstable"):
+        fleet.fly(4, ctrls[0].dt)
+
+
 def test_a_replaced_lowctrl_is_the_one_the_simulation_flies():
     from uuvsim.scenario import load_scenario, scenario_path
     from uuvsim.simulation import Simulation

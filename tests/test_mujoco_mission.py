@@ -61,3 +61,17 @@ def test_metrics_carry_the_realtime_factor(mission):
     assert m["realtime_factor"] == pytest.approx(simulated / result.wall_s, rel=0.01)
     assert m["realtime_factor"] > 0
     assert m["mpc"]["solves"] > 0
+
+
+def test_the_compiled_flight_flies_the_mission_as_the_tick_by_tick_loop_does(mission):
+    # with a callback after every LOWCTRL tick (live rendering) the simulation flies tick by
+    # tick; without, a sample in one compiled call: the same mission to the bit
+    samples = 12
+    scenario = load_scenario(scenario_path("paper_sect5_mujoco"), [f"mission.samples={samples}"])
+    ticks = []
+    result = Simulation(scenario).run(on_tick=lambda sim, k, t: ticks.append(t))
+    compiled, _ = mission
+    assert len(ticks) == samples * 60
+    for name in ("q", "u", "depth", "meas_moved"):
+        flown = getattr(compiled.record, name)[:samples]
+        assert np.array_equal(getattr(result.record, name), flown, equal_nan=True), name

@@ -55,6 +55,7 @@ class BenchConfig:
     scaling_pattern: str = "wedge"
     mujoco_scenario: str = "paper_sect5_mujoco"
     mujoco_samples: int | None = None  # None: the whole mission, faults and surfacing included
+    mujoco_runs: int = 3
     overrides: list[str] = field(default_factory=list)
 
 
@@ -219,7 +220,8 @@ def bench_mujoco(config: BenchConfig) -> tuple[dict | None, str]:
     from C (``nstep``) as the full stack calls it, on a copy of the same compiled model from the
     same initial state, with gravity off: without buoyancy the gliders would otherwise sink to
     the seabed and its contacts, which the mission never has, would slow the raw steps.
-    Returns ``(None, reason)`` if MuJoCo cannot run.
+    Full and raw runs alternate ``mujoco_runs`` times; the rates are medians and the ratio is
+    theirs. Returns ``(None, reason)`` if MuJoCo cannot run.
     """
     try:
         import mujoco
@@ -231,26 +233,32 @@ def bench_mujoco(config: BenchConfig) -> tuple[dict | None, str]:
     scenario = _scenario(
         dataclasses.replace(config, scenario=config.mujoco_scenario, paper_samples=None), extra
     )
-    sim = Simulation(scenario)
-    plant = sim.plant
-    qpos, qvel = plant.data.qpos.copy(), plant.data.qvel.copy()
-    t0 = time.perf_counter()
-    sim.run()
-    full_wall = time.perf_counter() - t0
-    steps = int(round(plant.data.time / plant.model.opt.timestep))
-    model = copy.copy(plant.model)
-    model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_GRAVITY
-    data = mujoco.MjData(model)
-    data.qpos[:], data.qvel[:] = qpos, qvel
-    mujoco.mj_forward(model, data)
-    t0 = time.perf_counter()
-    mujoco.mj_step(model, data, nstep=steps)
-    raw_wall = time.perf_counter() - t0
-    raw, full = steps / raw_wall, steps / full_wall
+    raw_rates, full_rates = [], []
+    for _ in range(max(config.mujoco_runs, 1)):
+        sim = Simulation(scenario)
+        plant = sim.plant
+        qpos, qvel = plant.data.qpos.copy(), plant.data.qvel.copy()
+        t0 = time.perf_counter()
+        sim.run()
+        full_wall = time.perf_counter() - t0
+        steps = int(round(plant.data.time / plant.model.opt.timestep))
+        model = copy.copy(plant.model)
+        model.opt.disableflags |= mujoco.mjtDisableBit.mjDSBL_GRAVITY
+        data = mujoco.MjData(model)
+        data.qpos[:], data.qvel[:] = qpos, qvel
+        mujoco.mj_forward(model, data)
+        t0 = time.perf_counter()
+        mujoco.mj_step(model, data, nstep=steps)
+        raw_wall = time.perf_counter() - t0
+        raw_rates.append(steps / raw_wall)
+        full_rates.append(steps / full_wall)
+    raw, full = float(np.median(raw_rates)), float(np.median(full_rates))
     return {
         "raw_steps_per_s": raw,
         "full_steps_per_s": full,
         "ratio": full / raw,
+        "runs_raw_steps_per_s": raw_rates,
+        "runs_full_steps_per_s": full_rates,
         "steps": steps,
         "raw_contacts": int(data.ncon),
         "vehicles": len(plant.names),
@@ -264,14 +272,20 @@ def bench_scaling(config: BenchConfig) -> list[dict]:
     Both are of the run, set-up (building the agents and their solvers) excluded; ``setup_s``
     gives it. Each size is run ``scaling_runs`` times, the sizes taken in turn so that a change
     in the machine's load falls on all of them, and the medians are reported (the runs too).
+    A smaller fleet's run is shorter, so a burst of load on a shared machine weighs more in it:
+    each size is repeated, within its turn, until it has run about as many agent-samples as
+    the largest (a 5-vehicle fleet ten times for one run of 50).
     """
     from uuvsim.patterns import pattern_scenario_data
     from uuvsim.scenario import scenario_from_dict
     from uuvsim.simulation import Simulation
 
     runs = {n: [] for n in config.scaling_sizes}
+    largest = max(config.scaling_sizes)
+    repeats = {n: max(int(round(largest / n)), 1) for n in config.scaling_sizes}
+    turn = [size for size in config.scaling_sizes for _ in range(repeats[size])]
     for _ in range(max(config.scaling_runs, 1)):
-        for n in config.scaling_sizes:
+        for n in turn:
             data = pattern_scenario_data(
                 n, config.scaling_pattern, samples=config.scaling_samples, solver=config.fast_solver
             )

@@ -180,6 +180,19 @@ class CurrentField:
         shape = np.broadcast(x, y, depth, t).shape
         return np.zeros(shape), np.zeros(shape)
 
+    def depth_profile(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """The field as a table over depth, if it is steady and varies with depth only.
+
+        Returns
+        -------
+        (depth, u, v) or None
+            Nodes [m, positive down, increasing] and the velocities there [m/s], read as
+            :func:`numpy.interp` reads them (held beyond the ends); None for a field that
+            changes in time or horizontally. Compiled code evaluates a table without calling
+            back into Python (the MuJoCo plant flies a whole formation sample in one call).
+        """
+        return np.zeros(1), np.zeros(1), np.zeros(1)
+
     @staticmethod
     def from_config(config, source: str = "scenario", base_dir: Path | None = None):
         """Build the field of a :class:`CurrentConfig` (or a plain mapping, or None).
@@ -217,6 +230,9 @@ class _Uniform(CurrentField):
         shape = np.broadcast(x, y, depth, t).shape
         return np.full(shape, self.uv[0]), np.full(shape, self.uv[1])
 
+    def depth_profile(self):
+        return np.zeros(1), np.array([self.uv[0]]), np.array([self.uv[1]])
+
 
 class _Profile(CurrentField):
     def __init__(self, c: ProfileCurrent):
@@ -226,8 +242,14 @@ class _Profile(CurrentField):
         d = np.broadcast_to(np.asarray(depth, float), np.broadcast(x, y, depth, t).shape)
         return np.interp(d, self.z, self.u), np.interp(d, self.z, self.v)
 
+    def depth_profile(self):
+        return self.z, self.u, self.v
+
 
 class _Tidal(CurrentField):
+    def depth_profile(self):
+        return None  # changes in time
+
     def __init__(self, c: TidalCurrent):
         self.c = c
         gm = c.gauss_markov
@@ -266,6 +288,9 @@ class _Tidal(CurrentField):
 
 
 class _Grid(CurrentField):
+    def depth_profile(self):
+        return None  # may change horizontally and in time
+
     def __init__(self, c: GridCurrent, source: str, base_dir: Path | None):
         from scipy.interpolate import RegularGridInterpolator
 

@@ -332,7 +332,14 @@ class Simulation:
                     *self._localization_record(q, lead),
                 )
                 record.add_readings(k, readings)
-                for _ in range(self.ticks):
+                # the sample's LOWCTRL ticks and physics in one compiled call where the plant
+                # can fly them so (the same flight); a live view needs every tick in Python
+                flown = (
+                    on_tick is None
+                    and fleet_lowctrl is not None
+                    and fleet_lowctrl.fly(self.ticks, self.lowctrl_dt)
+                )
+                for _ in range(0 if flown else self.ticks):
                     if fleet_lowctrl is not None:
                         self.plant.set_commands(fleet_lowctrl.tick(self.lowctrl_dt))
                     else:

@@ -16,6 +16,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import numpy as np
+
 CONFIRM_SAMPLES = 1  # samples the gossip about who heard a vehicle takes to arrive
 
 
@@ -38,25 +40,35 @@ class CommFaultDetector:
     delay: int
     declared: dict[int, int] = field(default_factory=dict)  # vehicle -> first silent sample
 
-    def silence(self, k: int, last_heard: int) -> int:
-        """Broadcasts missing at sample k from a vehicle last heard at ``last_heard``."""
+    def silence(self, k: int, last_heard):
+        """Broadcasts missing at sample k from a vehicle last heard at ``last_heard`` (or each)."""
         return (k - self.delay) - last_heard
 
-    def update(self, k: int, last_heard: dict[int, int], others: list[int]) -> list[int]:
+    def update(self, k: int, heard: np.ndarray, others) -> list[int]:
         """Declare new communication faults at sample ``k``; return the newly declared vehicles.
 
-        ``others`` are the vehicles to watch, this one included: it is judged like the rest.
+        Parameters
+        ----------
+        k : int
+            The sample.
+        heard : ndarray of int
+            The sample last heard from each vehicle, indexed by vehicle (entry 0 unused), -1
+            for never: :attr:`FleetKnowledge.heard <uuvsim.agent.knowledge.FleetKnowledge.heard>`.
+        others : sequence of int
+            The vehicles to watch, this one included: it is judged like the rest.
         """
+        # the own vehicle too is judged on what the fleet heard from it (its own broadcasts
+        # reach it as they reach the others), not on its modem's self-test: a modem that comes
+        # back just as the others declare it silent must not leave it alone in disagreeing
+        others = np.asarray(others, dtype=np.int64)
+        last = heard[others]
+        silent = self.silence(k, last) > self.horizon + CONFIRM_SAMPLES
         new = []
-        for j in others:
-            # the own vehicle too is judged on what the fleet heard from it (its own broadcasts
-            # reach it as they reach the others), not on its modem's self-test: a modem that comes
-            # back just as the others declare it silent must not leave it alone in disagreeing
-            heard = last_heard.get(j, -1)
-            if self.silence(k, heard) > self.horizon + CONFIRM_SAMPLES:
-                if j not in self.declared:
-                    self.declared[j] = heard + 1
-                    new.append(j)
-            else:
+        for j, last_j in zip(others[silent].tolist(), last[silent].tolist(), strict=True):
+            if j not in self.declared:
+                self.declared[j] = last_j + 1
+                new.append(j)
+        if self.declared:
+            for j in others[~silent].tolist():
                 self.declared.pop(j, None)
         return new

@@ -53,6 +53,14 @@ class FleetKnowledge:
         self._heard = np.full(self.n_vehicles + 1, -1, dtype=np.int64)
 
     @property
+    def heard(self) -> np.ndarray:
+        """Sample of the last message heard from each vehicle, directly or by gossip.
+
+        Indexed by vehicle (entry 0 unused), -1 for never: the record itself, not to be written.
+        """
+        return self._heard
+
+    @property
     def last_heard(self) -> dict[int, int]:
         """Vehicle -> sample of the last message heard from it, directly or by gossip."""
         return {j: int(k) for j, k in enumerate(self._heard) if j and k >= 0}
@@ -62,9 +70,17 @@ class FleetKnowledge:
         self.recovered, self.escaped_clear, self.measurements = [], [], []
         self.emerge_orders = []
         gossip = []
-        for msg in sorted(messages, key=lambda m: (m.sender, m.k, type(m).__name__)):
-            self._heard[msg.sender] = max(self._heard[msg.sender], msg.k)
-            if isinstance(msg, Measurement):
+        ordered = sorted(messages, key=lambda m: (m.sender, m.k, type(m).__name__))
+        for msg in ordered:
+            if isinstance(msg, Prediction):  # the most frequent first: one from every vehicle
+                gossip.append(msg.heard)
+                if msg.sender in self.plans and self.plans[msg.sender].k > msg.k:
+                    continue
+                self.plans[msg.sender] = msg
+                if msg.sender in self.vehicle_faults:
+                    del self.vehicle_faults[msg.sender]
+                    self.recovered.append(msg.sender)
+            elif isinstance(msg, Measurement):
                 self.measurements.append(msg)
             elif isinstance(msg, Estimate):
                 if self.estimate is None or msg.for_k >= self.estimate.for_k:
@@ -73,14 +89,6 @@ class FleetKnowledge:
                 self.emerge_orders.append(msg)
             elif isinstance(msg, MissionUpdate):
                 self.mission_updates.setdefault(msg.task_id, msg)
-            elif isinstance(msg, Prediction):
-                gossip.append(msg.heard)
-                if msg.sender in self.plans and self.plans[msg.sender].k > msg.k:
-                    continue
-                self.plans[msg.sender] = msg
-                if msg.sender in self.vehicle_faults:
-                    del self.vehicle_faults[msg.sender]
-                    self.recovered.append(msg.sender)
             elif isinstance(msg, FaultFlag):
                 view = self.vehicle_faults.get(msg.sender)
                 if view is None or view.since != msg.since:
@@ -89,6 +97,8 @@ class FleetKnowledge:
                 self.escaping[msg.sender] = msg
                 if msg.clear:
                     self.escaped_clear.append(msg.sender)
+        if ordered:  # the senders heard, in one operation
+            np.maximum.at(self._heard, [m.sender for m in ordered], [m.k for m in ordered])
         self._merge_heard(gossip)
 
     def _merge_heard(self, gossip: list[np.ndarray]) -> None:
@@ -100,7 +110,7 @@ class FleetKnowledge:
         full = [g for g in gossip if g.size == self.n_vehicles]
         if full:
             view = self._heard[1:]
-            np.maximum(view, np.max(np.vstack(full), axis=0), out=view)
+            np.maximum(view, np.array(full).max(axis=0), out=view)
 
     def heard_vector(self) -> np.ndarray:
         """Last sample heard from each vehicle 1..n (-1: never), for the gossip (read-only)."""

@@ -316,7 +316,7 @@ class Agent:
     def _ftc(self, k: int) -> list[FtcEvent]:
         """FTC: reassign every vehicle whose fault has lasted p samples, in vehicle order."""
         active = [v for v in range(1, self.n + 1) if v not in self.dropped]
-        newly_silent = self.cfault.update(k, self.knowledge.last_heard, active)
+        newly_silent = self.cfault.update(k, self.knowledge.heard, active)
         due: list[tuple[int, str]] = [(j, "communication") for j in newly_silent]
         for j, view in self.knowledge.vehicle_faults.items():
             if not view.handled and k >= view.since + self.p:

@@ -19,7 +19,7 @@ def add_arguments(parser) -> None:
         "--runs",
         type=int,
         default=3,
-        help="runs of the paper scenario and of each fleet size (medians)",
+        help="runs of the paper scenario, of the MuJoCo fleet and of each fleet size (medians)",
     )
     parser.add_argument(
         "--scaling-samples", type=int, default=40, help="samples per scaling run (default 40)"
@@ -44,6 +44,7 @@ def run(args) -> int:
         scaling_sizes=sizes,
         scaling_samples=args.scaling_samples,
         scaling_runs=args.runs,
+        mujoco_runs=args.runs,
     )
     report = run_bench(config)
     print(json.dumps(report, indent=1) if args.json else format_table(report))

@@ -7,7 +7,13 @@ multibody dynamics (``implicitfast``); buoyancy and hydrodynamics come from
 applied as generalised forces before every physics step, in compiled code
 (:mod:`uuvsim.plant.mujoco_kernels`). The current at each vehicle is read once per stretch of
 ``CURRENT_HOLD_S``, where the vehicle will be half-way through it, so a run depends (very
-slightly: 0.2 mm over a minute) on how :meth:`MujocoPlant.advance` is called.
+slightly: 0.2 mm over a minute) on how :meth:`MujocoPlant.advance` is called; what the plant
+reports (flight data, the velocity through the water, the water track) is relative to that held
+current, the water the hydrodynamics saw.
+
+A simulation advances the plant tick by tick, LOWCTRL commanding between the ticks, or, when
+the current is steady and varies with depth only, a whole formation sample at once with
+:meth:`MujocoPlant.fly` (the same flight, to the bit, without Python between the ticks).
 
 Command vector of one vehicle (see :attr:`MujocoPlant.command_names`): rudder angle [rad]
 (positive turns to port, i.e. heading increases), battery (moving-mass) position [m] (positive
@@ -209,8 +215,9 @@ class MujocoPlant(Plant):
         self.data.qvel[self._dadr] = cu
         self.data.qvel[self._dadr + 1] = cv
         mujoco.mj_forward(self.model, self.data)
+        self._warnings = self.data.warning.number  # a view: MuJoCo's counters, live
         self._t_target = 0.0
-        self._steps(0)  # loads (or on a new machine compiles) the kernels now, not mid-run
+        self._steps(0)  # holds the current, and loads (or compiles) the kernels now
 
     # -- construction ------------------------------------------------------------------------
 
@@ -244,9 +251,10 @@ class MujocoPlant(Plant):
         self._volume = m.body_subtreemass[self._body] / self.rho  # m^3, neutral at zero pump
         self._params = np.array([packed_parameters(x.hydro) for x in models])
         self._radius = np.array([x.hydro.hull_radius for x in models])
-        self._current_now = np.zeros((n, 2))  # m/s, at each vehicle now (read-outs)
-        self._current_stretch = np.zeros((n, 2))  # m/s, held over a stretch of physics steps
-        self._current_key = None  # (time, current field, positions) _current_now was read for
+        # m/s, the current at each vehicle as the physics holds it over a stretch of steps;
+        # the read-outs (flight data, water track) take this one too
+        self._current = np.zeros((n, 2))
+        self._unstable = np.array([int(kind) for kind in UNSTABLE])
         for i, x in enumerate(models):
             d = self._dadr[i]
             m.dof_armature[d : d + 3] = x.hydro.added_mass[0]  # isotropic part, world frame
@@ -294,14 +302,76 @@ class MujocoPlant(Plant):
         d = self.data
         # a NaN or inf anywhere shows in the sum (so would finite values near 1e308: none occur)
         if not np.isfinite(d.qpos.sum() + d.qvel.sum()):
-            raise SimulationError(f"MuJoCo plant state is not finite at t = {d.time} s")
+            self._not_finite()
         self.time = self.data.time
         self._integrate_water_track(dt)
+
+    def fly(self, kernel, ticks: int, dt: float, controller: tuple) -> bool:
+        """Fly ``ticks`` samples of a compiled controller, ``dt`` seconds each, in one call.
+
+        What ``set_commands`` then ``advance(dt)``, ``ticks`` times over, does, to the bit, when
+        the current is steady and varies with depth only (compiled code reads it as a table);
+        otherwise nothing is done and False returned, and the caller goes tick by tick.
+
+        Parameters
+        ----------
+        kernel : numba dispatcher
+            The compiled flight, :func:`controllers.lowctrl_flight.fly`: it is called as
+            ``kernel(ticks, dt, t_target, time, hold, *controller, <the plant's arrays>)`` and
+            returns ``(done, status, vehicle, t_target, time)``.
+        ticks : int
+            Controller samples.
+        dt : float
+            Controller sample time [s].
+        controller : tuple
+            The controller's own arrays, as the kernel takes them.
+
+        Returns
+        -------
+        bool
+            Whether the flight was done here.
+
+        Raises
+        ------
+        ValueError
+            A command was not finite (as ``set_commands`` raises); the vehicle is named.
+        SimulationError
+            MuJoCo reported an instability, or the state is not finite.
+        """
+        profile = self.current.depth_profile()
+        if profile is None or not mujoco_kernels.MJ_STEP_ADDRESS:
+            return False
+        m, d = self.model, self.data
+        tracking = self._track_xy is not None
+        track_xy = self._track_xy if tracking else np.empty((0, 2))
+        track_velocity = self._track_velocity if tracking else np.empty((0, 2))
+        hold = max(int(round(CURRENT_HOLD_S / m.opt.timestep)), 1)
+        done, status, vehicle, self._t_target, _ = kernel(
+            int(ticks), float(dt), self._t_target, d.time, hold, *controller,
+            mujoco_kernels.MJ_STEP_ADDRESS, m._address, d._address, self._warnings,
+            self._unstable, self._lo, self._hi, self._battery_q,
+            *(np.asarray(a, float) for a in profile), track_xy, track_velocity,
+            *self.physics_arguments(),
+        )  # fmt: skip
+        self.time = d.time
+        if status == mujoco_kernels.BAD_COMMAND:
+            raise ValueError(
+                f"command of {self.names[vehicle]} must be 3 finite numbers, "
+                f"got {controller[3][vehicle]}"
+            )
+        if status == mujoco_kernels.UNSTABLE_STEP:
+            self._check_warnings()
+        if status == mujoco_kernels.NOT_FINITE:
+            self._not_finite()
+        return True
+
+    def _not_finite(self):
+        raise SimulationError(f"MuJoCo plant state is not finite at t = {self.data.time} s")
 
     def velocity_through_water(self) -> np.ndarray:
         """Horizontal velocity of each hull through the water, world frame (n, 2) [m/s]."""
         vel = self.data.qvel[self._vel_index[:, :2]]
-        return vel - self._current_at_vehicles()
+        return vel - self._current
 
     # -- extra read-outs and fault hooks -----------------------------------------------------
 
@@ -370,8 +440,8 @@ class MujocoPlant(Plant):
         self._frozen[:] = snap["frozen"]
         self._dropped[:] = snap["dropped"]
         self._t_target = snap["t_target"]
-        self._current_key = None
         mujoco.mj_forward(self.model, self.data)
+        self._hold_current(0.0)
         self.time = self.data.time
 
     def vehicle_state(self, i: int) -> VehicleState:
@@ -381,7 +451,7 @@ class MujocoPlant(Plant):
         d = self._dadr[i]
         vg = self.data.qvel[d : d + 3].copy()
         omega = self.data.qvel[d + 3 : d + 6].copy()
-        current = self._current_at_vehicles()[i].copy()
+        current = self._current[i].copy()
         vw = vg - np.array([current[0], current[1], 0.0])
         vb = rot.T @ vw
         speed = float(np.linalg.norm(vw))
@@ -431,7 +501,7 @@ class MujocoPlant(Plant):
         d = self.data
         mujoco_kernels.flight_data(
             d.qpos, d.qvel, self._qadr[i], self._dadr[i], self._rudder_q[i], self._battery_q[i],
-            self._current_at_vehicles()[i], self._setpoint[i, 2], out,
+            self._current[i], self._setpoint[i, 2], out,
         )  # fmt: skip
         return out
 
@@ -440,7 +510,7 @@ class MujocoPlant(Plant):
         d = self.data
         mujoco_kernels.flight_data_fleet(
             d.qpos, d.qvel, self._qadr, self._dadr, self._rudder_q, self._battery_q,
-            self._current_at_vehicles(), self._setpoint, out,
+            self._current, self._setpoint, out,
         )  # fmt: skip
         return out
 
@@ -457,20 +527,26 @@ class MujocoPlant(Plant):
     def _pose(self):
         return mujoco_kernels.rotations(self.data.qpos, self._qadr)
 
-    def _current_at_vehicles(self) -> np.ndarray:
-        """The current (n, 2) at each vehicle now.
-
-        Read again only when the time, the field or a position has changed: LOWCTRL asks for
-        it once per vehicle and tick.
-        """
+    def _hold_current(self, ahead: float) -> None:
+        """Read the current where each vehicle will be ``ahead`` seconds on, and hold it."""
         d = self.data
-        pos = d.qpos[self._pos_index]
-        key = self._current_key
-        if key is None or key[0] != d.time or key[1] is not self.current or (key[2] != pos).any():
-            cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], d.time)
-            self._current_now[:, 0], self._current_now[:, 1] = cu, cv
-            self._current_key = (d.time, self.current, pos)
-        return self._current_now
+        pos = d.qpos[self._pos_index] + ahead * d.qvel[self._vel_index]
+        cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], d.time + ahead)
+        self._current[:, 0], self._current[:, 1] = cu, cv
+
+    def physics_arguments(self) -> tuple:
+        """The arguments of :func:`~uuvsim.plant.mujoco_kernels.apply_forces`, for compiled callers.
+
+        Views of MuJoCo's buffers and of the plant's own arrays, in that function's order;
+        read afresh (cheap) for every call, as the plant itself does.
+        """
+        d, m = self.data, self.model
+        return (
+            d.qpos, d.qvel, d.ctrl, d.qfrc_applied, float(m.opt.timestep),
+            self._qadr, self._dadr, self._rudder_q, self._act,
+            self._command, self._setpoint, self._rate, self._frozen, self._dropped,
+            self._volume, self._current, self._params, self._radius, float(self.rho),
+        )  # fmt: skip
 
     def _steps(self, steps: int) -> None:
         """``steps`` physics steps in the current at each vehicle's mid-stretch position.
@@ -478,27 +554,20 @@ class MujocoPlant(Plant):
         The current is read where each vehicle will be half-way through the stretch (from its
         present velocity), and held: second-order accurate in the stretch's length.
         """
-        d, half = self.data, 0.5 * steps * self.model.opt.timestep
-        pos = d.qpos[self._pos_index] + half * d.qvel[self._vel_index]
-        cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], d.time + half)
-        self._current_stretch[:, 0], self._current_stretch[:, 1] = cu, cv
-        m = self.model
-        # in the order of mujoco_kernels.apply_forces, read afresh (cheap) at every stretch
-        args = (
-            d.qpos, d.qvel, d.ctrl, d.qfrc_applied, float(m.opt.timestep),
-            self._qadr, self._dadr, self._rudder_q, self._act,
-            self._command, self._setpoint, self._rate, self._frozen, self._dropped,
-            self._volume, self._current_stretch, self._params, self._radius, float(self.rho),
-        )  # fmt: skip
+        self._hold_current(0.5 * steps * self.model.opt.timestep)
+        m, d, args = self.model, self.data, self.physics_arguments()
         if mujoco_kernels.MJ_STEP_ADDRESS:
-            mujoco_kernels.advance_steps(
-                mujoco_kernels.MJ_STEP_ADDRESS, m._address, d._address, steps, *args
-            )
+            done = mujoco_kernels.advance_steps(
+                mujoco_kernels.MJ_STEP_ADDRESS, m._address, d._address,
+                self._warnings, self._unstable, steps, *args,
+            )  # fmt: skip
+            if done < steps:
+                self._check_warnings()
         else:
             for _ in range(steps):
                 mujoco_kernels.apply_forces(*args)
                 mujoco.mj_step(m, d)
-        self._check_warnings()
+            self._check_warnings()
 
     def _check_warnings(self) -> None:
         """Stop on MuJoCo's instability warnings (it would reset the state and go on)."""

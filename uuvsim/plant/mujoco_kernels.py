@@ -58,6 +58,10 @@ def _load_mj_step():
     return None
 
 
+#: How a compiled flight (a controller ticking between stretches of steps) ended: flown in
+#: full, a command not finite, a MuJoCo instability warning, a state not finite.
+FLOWN, BAD_COMMAND, UNSTABLE_STEP, NOT_FINITE = 0, 1, 2, 3
+
 _MJ_STEP = _load_mj_step()
 #: Address of MuJoCo's ``mj_step`` for :func:`advance_steps`, or 0 if the library was not found.
 MJ_STEP_ADDRESS = ctypes.cast(_MJ_STEP, ctypes.c_void_p).value if _MJ_STEP else 0
@@ -160,22 +164,32 @@ def _call_mj_step(typingctx, function_address, model_address, data_address):
 
 @njit(cache=True, nogil=True)
 def advance_steps(
-    mj_step_address, model_address, data_address, steps,
+    mj_step_address, model_address, data_address, warnings, unstable, steps,
     qpos, qvel, ctrl, qfrc, dt, qadr, dadr, rudder_q, act,
     command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho,
 ):  # fmt: skip
     """``steps`` physics steps, each :func:`apply_forces` then ``mj_step``, in compiled code.
 
     ``mj_step_address`` is :data:`MJ_STEP_ADDRESS`; ``model_address`` and ``data_address`` are
-    the plant's ``mjModel*`` and ``mjData*``; the other arguments are those of
+    the plant's ``mjModel*`` and ``mjData*``; ``warnings`` is a view of ``mjData.warning.number``
+    and ``unstable`` the warnings that stop the stretch; the other arguments are those of
     :func:`apply_forces`.
+
+    Returns
+    -------
+    int
+        Steps done: fewer than ``steps`` if one of the ``unstable`` warnings was raised.
     """
-    for _ in range(steps):
+    for done in range(steps):
         apply_forces(
             qpos, qvel, ctrl, qfrc, dt, qadr, dadr, rudder_q, act,
             command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho,
         )  # fmt: skip
         _call_mj_step(mj_step_address, model_address, data_address)
+        for kind in unstable:
+            if warnings[kind] > 0:
+                return done + 1
+    return steps
 
 
 @njit(cache=True)

@@ -1,0 +1,128 @@
+"""A whole formation sample of LOWCTRL and MuJoCo physics in one compiled call.
+
+Between two formation samples each glider's LOWCTRL ticks 60 times and the plant takes 600
+physics steps. Tick by tick, the Python around each tick (read the flight data, tick, set the
+commands, read the current, step, check, integrate the water track) costs about three times
+what the tick's ten physics steps cost in MuJoCo. :func:`fly` does the same sequence in
+compiled code: for each tick, :func:`~controllers.lowctrl_core.tick_fleet` on the flight data,
+the commands clipped as :meth:`~uuvsim.plant.mujoco.MujocoPlant.set_commands` clips them, the
+current held per stretch at each vehicle's mid-stretch depth, the physics steps of
+:func:`~uuvsim.plant.mujoco_kernels.advance_steps`, and the trapezoid of the water track.
+
+It needs a current that compiled code can read: steady and varying with depth only
+(:meth:`uuvsim.currents.CurrentField.depth_profile`). Other fields (tidal, gridded) are flown
+tick by tick, with the same result for the same field. :meth:`MujocoPlant.fly
+<uuvsim.plant.mujoco.MujocoPlant.fly>` calls it and keeps the plant's books.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from controllers import lowctrl_core
+from controllers.lowctrl_core import tick_fleet
+from uuvsim import glide, hydrodynamics
+from uuvsim.compiled import drop_stale
+from uuvsim.plant import mujoco_kernels
+from uuvsim.plant.mujoco_kernels import (
+    BAD_COMMAND,
+    FLOWN,
+    NOT_FINITE,
+    UNSTABLE_STEP,
+    advance_steps,
+    flight_data_fleet,
+)
+
+
+@njit(cache=True, nogil=True)
+def fly(
+    ticks, dt, t_target, time, hold, states, gains, flights, outs,
+    mj_step_address, model_address, data_address, warnings, unstable,
+    lo, hi, battery_q, profile_depth, profile_u, profile_v, track_xy, track_velocity,
+    qpos, qvel, ctrl, qfrc, timestep, qadr, dadr, rudder_q, act,
+    command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho,
+):  # fmt: skip
+    """``ticks`` LOWCTRL samples of ``dt`` seconds, each followed by its physics steps.
+
+    Parameters
+    ----------
+    ticks : int
+        LOWCTRL samples to fly.
+    dt : float
+        LOWCTRL sample time [s].
+    t_target, time : float
+        The plant's clock: where its time should be (the sum of what it was asked to advance)
+        and ``mjData.time``.
+    hold : int
+        Physics steps per stretch of held current.
+    states, gains, flights, outs
+        The arguments of :func:`~controllers.lowctrl_core.tick_fleet` (the fleet's arrays).
+    mj_step_address, model_address, data_address, warnings, unstable
+        As :func:`~uuvsim.plant.mujoco_kernels.advance_steps` takes them.
+    lo, hi : ndarray, shape (n, 3)
+        The actuators' travel, which the commands are clipped to.
+    battery_q : ndarray of int, shape (n,)
+        qpos address of each battery joint (for the flight data).
+    profile_depth, profile_u, profile_v : ndarray
+        The current as a table over depth (:meth:`~uuvsim.currents.CurrentField.depth_profile`).
+    track_xy, track_velocity : ndarray, shape (n, 2) or (0, 2)
+        The water track being integrated and the velocity through the water at its last
+        point; empty if the plant is not tracking.
+    qpos, qvel, ctrl, qfrc, timestep, qadr, dadr, rudder_q, act
+        The first of :meth:`~uuvsim.plant.mujoco.MujocoPlant.physics_arguments`...
+    command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho
+        ... and the rest (``current`` is the held current, written here per stretch).
+
+    Returns
+    -------
+    done, status, vehicle, t_target, time : int, int, int, float, float
+        Ticks flown in full; :data:`~uuvsim.plant.mujoco_kernels.FLOWN` or why the flight stopped
+        (``BAD_COMMAND``, ``UNSTABLE_STEP``, ``NOT_FINITE``); the vehicle concerned or -1;
+        the clock.
+    """
+    n = qadr.shape[0]
+    for tick in range(ticks):
+        flight_data_fleet(qpos, qvel, qadr, dadr, rudder_q, battery_q, current, setpoint, flights)
+        tick_fleet(states, gains, flights, dt, outs)
+        for i in range(n):
+            if not np.isfinite(outs[i, 0] + outs[i, 1] + outs[i, 2]):
+                return tick, BAD_COMMAND, i, t_target, time
+        for i in range(n):
+            for j in range(3):
+                command[i, j] = min(max(outs[i, j], lo[i, j]), hi[i, j])
+        t_target += dt
+        steps = int(round((t_target - time) / timestep))
+        while steps > 0:
+            stretch = min(steps, hold)
+            half = 0.5 * stretch * timestep
+            for i in range(n):
+                depth = -(qpos[qadr[i] + 2] + half * qvel[dadr[i] + 2])
+                current[i, 0] = np.interp(depth, profile_depth, profile_u)
+                current[i, 1] = np.interp(depth, profile_depth, profile_v)
+            done = advance_steps(
+                mj_step_address, model_address, data_address, warnings, unstable, stretch,
+                qpos, qvel, ctrl, qfrc, timestep, qadr, dadr, rudder_q, act,
+                command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho,
+            )  # fmt: skip
+            for _ in range(done):
+                time += timestep  # as MuJoCo counts its clock
+            if done < stretch:
+                return tick, UNSTABLE_STEP, -1, t_target, time
+            steps -= stretch
+        if not np.isfinite(qpos.sum() + qvel.sum()):
+            return tick, NOT_FINITE, -1, t_target, time
+        if track_xy.shape[0] > 0:
+            for i in range(n):
+                for j in range(2):
+                    velocity = qvel[dadr[i] + j] - current[i, j]
+                    track_xy[i, j] += 0.5 * (track_velocity[i, j] + velocity) * dt
+                    track_velocity[i, j] = velocity
+    return ticks, FLOWN, -1, t_target, time
+
+
+drop_stale(
+    fly,
+    __file__,
+    [lowctrl_core.__file__, glide.__file__, mujoco_kernels.__file__, hydrodynamics.__file__],
+)
