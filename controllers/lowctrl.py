@@ -489,7 +489,7 @@ class FleetLowctrl:
         flights = plant.flight_data_fleet(np.empty_like(self._flights))
         dt = controllers[0].dt
         core.tick_fleet(self._states.copy(), self._gains, flights, dt, self._out)
-        self.fly(0, dt)
+        self.fly(0, dt)  # no tick: loads (or compiles) the whole-sample flight now, too
 
     def drives(self, controllers) -> bool:
         """Whether this fleet ticks exactly these controllers (the same objects, in order)."""
@@ -523,4 +523,4 @@ class FleetLowctrl:
             Whether it was flown; if not, nothing was done: tick and advance one by one.
         """
         arrays = (self._states, self._gains, self._flights, self._out)
-        return self.plant.fly(lowctrl_flight.fly, ticks, dt, arrays)
+        return self.plant.fly(lowctrl_flight.fly, ticks, dt, arrays, self._out)

@@ -9,6 +9,11 @@ the commands clipped as :meth:`~uuvsim.plant.mujoco.MujocoPlant.set_commands` cl
 current held per stretch at each vehicle's mid-stretch depth, the physics steps of
 :func:`~uuvsim.plant.mujoco_kernels.advance_steps`, and the trapezoid of the water track.
 
+It is the Python path of :meth:`MujocoPlant.advance <uuvsim.plant.mujoco.MujocoPlant.advance>`
+and ``_steps`` written once more in compiled code (the stretch loop, the clipping, the mid-stretch
+depth, the trapezoid): a change to one is a change to the other, which the tests comparing the two
+paths to the bit catch.
+
 It needs a current that compiled code can read: steady and varying with depth only
 (:meth:`uuvsim.currents.CurrentField.depth_profile`). Other fields (tidal, gridded) are flown
 tick by tick, with the same result for the same field. :meth:`MujocoPlant.fly
@@ -32,6 +37,7 @@ from uuvsim.plant.mujoco_kernels import (
     UNSTABLE_STEP,
     advance_steps,
     flight_data_fleet,
+    unstable_warning,
 )
 
 
@@ -53,7 +59,8 @@ def fly(
         LOWCTRL sample time [s].
     t_target, time : float
         The plant's clock: where its time should be (the sum of what it was asked to advance)
-        and ``mjData.time``.
+        and ``mjData.time``, which the kernel counts on as MuJoCo does to size each tick's
+        steps as :meth:`~uuvsim.plant.mujoco.MujocoPlant.advance` sizes them.
     hold : int
         Physics steps per stretch of held current.
     states, gains, flights, outs
@@ -76,10 +83,10 @@ def fly(
 
     Returns
     -------
-    done, status, vehicle, t_target, time : int, int, int, float, float
+    done, status, vehicle, t_target : int, int, int, float
         Ticks flown in full; :data:`~uuvsim.plant.mujoco_kernels.FLOWN` or why the flight stopped
         (``BAD_COMMAND``, ``UNSTABLE_STEP``, ``NOT_FINITE``); the vehicle concerned or -1;
-        the clock.
+        where the plant's time should now be.
     """
     n = qadr.shape[0]
     for tick in range(ticks):
@@ -87,7 +94,7 @@ def fly(
         tick_fleet(states, gains, flights, dt, outs)
         for i in range(n):
             if not np.isfinite(outs[i, 0] + outs[i, 1] + outs[i, 2]):
-                return tick, BAD_COMMAND, i, t_target, time
+                return tick, BAD_COMMAND, i, t_target
         for i in range(n):
             for j in range(3):
                 command[i, j] = min(max(outs[i, j], lo[i, j]), hi[i, j])
@@ -106,19 +113,19 @@ def fly(
                 command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho,
             )  # fmt: skip
             for _ in range(done):
-                time += timestep  # as MuJoCo counts its clock
-            if done < stretch:
-                return tick, UNSTABLE_STEP, -1, t_target, time
+                time += timestep  # mjData.time, counted as MuJoCo counts it (not readable here)
+            if unstable_warning(warnings, unstable):
+                return tick, UNSTABLE_STEP, -1, t_target
             steps -= stretch
         if not np.isfinite(qpos.sum() + qvel.sum()):
-            return tick, NOT_FINITE, -1, t_target, time
+            return tick, NOT_FINITE, -1, t_target
         if track_xy.shape[0] > 0:
             for i in range(n):
                 for j in range(2):
                     velocity = qvel[dadr[i] + j] - current[i, j]
                     track_xy[i, j] += 0.5 * (track_velocity[i, j] + velocity) * dt
                     track_velocity[i, j] = velocity
-    return ticks, FLOWN, -1, t_target, time
+    return ticks, FLOWN, -1, t_target
 
 
 drop_stale(

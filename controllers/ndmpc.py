@@ -126,6 +126,9 @@ class _InPlace:
     """
 
     def __init__(self, function: ca.Function):
+        dense = [function.sparsity_in(i).is_dense() for i in range(function.n_in())]
+        if not all(dense) or not function.sparsity_out(0).is_dense():
+            raise ValueError(f"{function.name()}: dense inputs and output expected")
         self._in = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
         self._out = np.zeros(function.nnz_out(0))
         self._buffer, self._eval = function.buffer()
@@ -135,6 +138,8 @@ class _InPlace:
 
     def __call__(self, *args: np.ndarray) -> np.ndarray:
         for a, value in zip(self._in, args, strict=True):
+            if np.size(value) != a.size:  # a[:] = value would broadcast a scalar silently
+                raise ValueError(f"expected {a.size} values, got {np.size(value)}")
             a[:] = value
         self._eval()
         return self._out.copy()

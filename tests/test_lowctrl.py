@@ -121,7 +121,7 @@ def test_set_setpoint_returns_what_the_glider_flies():
     assert np.all(ctrl.set_setpoint([0.3, 0.0, 0.1]) == 0)
 
 
-def _three_gliders():
+def _three_gliders(dt=0.5):
     specs = [("a", "slocum", 0, 0, 0, 12.0), ("b", "slocum", 40, 0, 1.0, 30.0),
              ("c", "slocum", 0, 40, 2.0, 45.0)]  # fmt: skip
     plant = MujocoPlant(
@@ -131,7 +131,9 @@ def _three_gliders():
         seabed_depth=200,
     )
     units = FormationUnits(30.0, 30.0)
-    ctrls = [GliderLowLevelController(plant, i, units, depth_band=(10.0, 50.0)) for i in range(3)]
+    ctrls = [
+        GliderLowLevelController(plant, i, units, depth_band=(10.0, 50.0), dt=dt) for i in range(3)
+    ]
     return plant, ctrls
 
 
@@ -186,20 +188,22 @@ def _shear(plant):
     plant.current = CurrentField.from_config(
         {"kind": "profile", "depth": [0, 10, 50], "u": [0.12, 0.1, 0.0], "v": [0.0, 0.02, 0.05]}
     )
-    plant.restore(plant.snapshot())  # hold the new field from the start
 
 
-def test_a_sample_flown_in_one_compiled_call_is_the_flight_tick_by_tick_to_the_bit():
+@pytest.mark.parametrize("dt", [0.5, 0.3, 0.75])  # a stretch per tick, shorter, longer
+def test_a_sample_flown_in_one_compiled_call_is_the_flight_tick_by_tick_to_the_bit(dt):
     # six samples of 20 ticks, with turns, a fault and a recovery (the failed path), the
-    # water track integrated over each sample, in a current that changes with depth
+    # water track integrated over each sample after the first, in a current that changes with
+    # depth, at LOWCTRL sample times that split the 0.5 s stretches of held current differently
     runs = []
     for compiled in (False, True):
-        plant, ctrls = _three_gliders()
+        plant, ctrls = _three_gliders(dt)
         _shear(plant)
-        fleet, dt = FleetLowctrl(ctrls), ctrls[0].dt
+        fleet = FleetLowctrl(ctrls)
         tracks, commands = [], []
         for k in range(6):
-            plant.reset_water_track()
+            if k > 0:  # the first sample without a water track
+                plant.reset_water_track()
             for i, c in enumerate(ctrls):
                 c.set_setpoint([0.25 + 0.04 * i, 0.0, 0.3 * (-1) ** (k + i)])
             ctrls[1].fault = LowLevelFault(recoverable=True) if k in (2, 3) else None
@@ -214,9 +218,9 @@ def test_a_sample_flown_in_one_compiled_call_is_the_flight_tick_by_tick_to_the_b
         state = np.concatenate([plant.data.qpos, plant.data.qvel, [plant.time]])
         runs.append((state, np.array(tracks), np.array(commands), [c.mode for c in ctrls]))
     (s0, t0, c0, m0), (s1, t1, c1, m1) = runs
-    assert np.array_equal(s0, s1) and np.array_equal(t0, t1) and np.array_equal(c0, c1)
-    assert m0 == m1
-    assert np.ptp(c0[:, 1, 2]) > 100 and np.ptp(t0[:, :, 0]) > 1.0  # they really flew
+    assert np.array_equal(s0, s1) and np.array_equal(c0, c1) and m0 == m1
+    assert np.array_equal(t0, t1, equal_nan=True) and np.isnan(t0[0]).all()
+    assert np.ptp(c0[:, 1, 2]) > 100 and np.ptp(t0[1:, :, 0]) > 1.0  # they really flew
 
 
 def test_the_compiled_flight_leaves_a_changing_current_to_the_tick_by_tick_loop():
@@ -244,6 +248,40 @@ def test_the_compiled_flight_stops_on_a_bad_command_or_an_instability(tmp_path, 
     plant.data.qvel[0] = 1e11
     with pytest.raises(SimulationError, match="unstable"):
         fleet.fly(4, ctrls[0].dt)
+
+
+@pytest.mark.parametrize("compiled", [False, True])
+def test_an_instability_on_the_last_step_of_a_stretch_stops_the_flight(
+    compiled, tmp_path, monkeypatch
+):
+    # one physics step per tick: MuJoCo's warning comes on the stretch's last step, after
+    # which it has reset the state to a finite one
+    from uuvsim.errors import SimulationError
+
+    plant, ctrls = _three_gliders(dt=DT)
+    fleet = FleetLowctrl(ctrls)
+    monkeypatch.chdir(tmp_path)  # MuJoCo appends its warning to MUJOCO_LOG.TXT in the cwd
+    plant.data.qvel[0] = 1e11
+    with pytest.raises(SimulationError, match="unstable"):
+        if compiled:
+            fleet.fly(1, DT)
+        else:
+            plant.advance(DT)
+
+
+def test_a_snapshot_restores_the_held_current():
+    # in a sheared current the held value is that of a mid-stretch depth: a restore must bring
+    # it back, not read the field again where the vehicles are
+    plant, ctrls = _three_gliders()
+    _shear(plant)
+    fleet = FleetLowctrl(ctrls)
+    for c in ctrls:
+        c.set_setpoint([0.3, 0.0, 0.2])
+    fleet.fly(10, ctrls[0].dt)
+    snap, flight = plant.snapshot(), plant.flight_data_fleet(np.empty((3, 15))).copy()
+    fleet.fly(10, ctrls[0].dt)
+    plant.restore(snap)
+    assert np.array_equal(plant.flight_data_fleet(np.empty((3, 15))), flight)
 
 
 def test_a_replaced_lowctrl_is_the_one_the_simulation_flies():

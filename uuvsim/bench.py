@@ -283,7 +283,13 @@ def bench_scaling(config: BenchConfig) -> list[dict]:
     runs = {n: [] for n in config.scaling_sizes}
     largest = max(config.scaling_sizes)
     repeats = {n: max(int(round(largest / n)), 1) for n in config.scaling_sizes}
-    turn = [size for size in config.scaling_sizes for _ in range(repeats[size])]
+    # within a turn the repeats go round the sizes, so that a burst of load is shared
+    turn = [
+        size
+        for r in range(max(repeats.values()))
+        for size in config.scaling_sizes
+        if r < repeats[size]
+    ]
     for _ in range(max(config.scaling_runs, 1)):
         for n in turn:
             data = pattern_scenario_data(

@@ -190,7 +190,10 @@ class CurrentField:
             :func:`numpy.interp` reads them (held beyond the ends); None for a field that
             changes in time or horizontally. Compiled code evaluates a table without calling
             back into Python (the MuJoCo plant flies a whole formation sample in one call).
+            A subclass that defines its own :meth:`velocity` and not this is taken as None.
         """
+        if type(self).velocity is not CurrentField.velocity:
+            return None
         return np.zeros(1), np.zeros(1), np.zeros(1)
 
     @staticmethod
@@ -247,9 +250,6 @@ class _Profile(CurrentField):
 
 
 class _Tidal(CurrentField):
-    def depth_profile(self):
-        return None  # changes in time
-
     def __init__(self, c: TidalCurrent):
         self.c = c
         gm = c.gauss_markov
@@ -288,9 +288,6 @@ class _Tidal(CurrentField):
 
 
 class _Grid(CurrentField):
-    def depth_profile(self):
-        return None  # may change horizontally and in time
-
     def __init__(self, c: GridCurrent, source: str, base_dir: Path | None):
         from scipy.interpolate import RegularGridInterpolator
 

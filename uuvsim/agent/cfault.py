@@ -40,7 +40,7 @@ class CommFaultDetector:
     delay: int
     declared: dict[int, int] = field(default_factory=dict)  # vehicle -> first silent sample
 
-    def silence(self, k: int, last_heard):
+    def silence(self, k: int, last_heard: int | np.ndarray) -> int | np.ndarray:
         """Broadcasts missing at sample k from a vehicle last heard at ``last_heard`` (or each)."""
         return (k - self.delay) - last_heard
 

@@ -184,6 +184,9 @@ class MujocoPlant(Plant):
     Notes
     -----
     Sensor data (``sensor``) are those MuJoCo computed at the start of the last physics step.
+    The current the plant reports (flight data, velocity through the water, water track) is the
+    one held for the last stretch of steps: read again at each stretch, when a new field is
+    assigned and on :meth:`restore` (from the snapshot), not after a direct write to ``data``.
     """
 
     command_names = ("rudder_angle [rad]", "battery_position [m]", "pump_volume [cc]")
@@ -294,7 +297,7 @@ class MujocoPlant(Plant):
         self._t_target += dt
         timestep = self.model.opt.timestep
         steps = int(round((self._t_target - self.data.time) / timestep))
-        hold = max(int(round(CURRENT_HOLD_S / timestep)), 1)
+        hold = self._hold_steps()
         while steps > 0:
             stretch = min(steps, hold)
             self._steps(stretch)
@@ -306,7 +309,7 @@ class MujocoPlant(Plant):
         self.time = self.data.time
         self._integrate_water_track(dt)
 
-    def fly(self, kernel, ticks: int, dt: float, controller: tuple) -> bool:
+    def fly(self, kernel, ticks: int, dt: float, controller: tuple, commands: np.ndarray) -> bool:
         """Fly ``ticks`` samples of a compiled controller, ``dt`` seconds each, in one call.
 
         What ``set_commands`` then ``advance(dt)``, ``ticks`` times over, does, to the bit, when
@@ -325,6 +328,8 @@ class MujocoPlant(Plant):
             Controller sample time [s].
         controller : tuple
             The controller's own arrays, as the kernel takes them.
+        commands : ndarray (n, 3)
+            Which of them the kernel writes the commands to (for the error message).
 
         Returns
         -------
@@ -345,9 +350,8 @@ class MujocoPlant(Plant):
         tracking = self._track_xy is not None
         track_xy = self._track_xy if tracking else np.empty((0, 2))
         track_velocity = self._track_velocity if tracking else np.empty((0, 2))
-        hold = max(int(round(CURRENT_HOLD_S / m.opt.timestep)), 1)
-        done, status, vehicle, self._t_target, _ = kernel(
-            int(ticks), float(dt), self._t_target, d.time, hold, *controller,
+        done, status, vehicle, self._t_target = kernel(
+            int(ticks), float(dt), self._t_target, d.time, self._hold_steps(), *controller,
             mujoco_kernels.MJ_STEP_ADDRESS, m._address, d._address, self._warnings,
             self._unstable, self._lo, self._hi, self._battery_q,
             *(np.asarray(a, float) for a in profile), track_xy, track_velocity,
@@ -355,10 +359,8 @@ class MujocoPlant(Plant):
         )  # fmt: skip
         self.time = d.time
         if status == mujoco_kernels.BAD_COMMAND:
-            raise ValueError(
-                f"command of {self.names[vehicle]} must be 3 finite numbers, "
-                f"got {controller[3][vehicle]}"
-            )
+            name, got = self.names[vehicle], commands[vehicle]
+            raise ValueError(f"command of {name} must be 3 finite numbers, got {got}")
         if status == mujoco_kernels.UNSTABLE_STEP:
             self._check_warnings()
         if status == mujoco_kernels.NOT_FINITE:
@@ -428,6 +430,7 @@ class MujocoPlant(Plant):
             "frozen": self._frozen.copy(),
             "dropped": self._dropped.copy(),
             "t_target": self._t_target,
+            "current": self._current.copy(),
         }
 
     def restore(self, snap: dict) -> None:
@@ -441,7 +444,10 @@ class MujocoPlant(Plant):
         self._dropped[:] = snap["dropped"]
         self._t_target = snap["t_target"]
         mujoco.mj_forward(self.model, self.data)
-        self._hold_current(0.0)
+        if "current" in snap:
+            self._current[:] = snap["current"]
+        else:
+            self._hold_current(0.0)
         self.time = self.data.time
 
     def vehicle_state(self, i: int) -> VehicleState:
@@ -527,6 +533,21 @@ class MujocoPlant(Plant):
     def _pose(self):
         return mujoco_kernels.rotations(self.data.qpos, self._qadr)
 
+    @property
+    def current(self) -> CurrentField:
+        """The ocean current; a new field is held at once where the vehicles are."""
+        return self._field
+
+    @current.setter
+    def current(self, field: CurrentField) -> None:
+        self._field = field
+        if hasattr(self, "_current"):  # not during construction
+            self._hold_current(0.0)
+
+    def _hold_steps(self) -> int:
+        """Physics steps per stretch of held current."""
+        return max(int(round(CURRENT_HOLD_S / self.model.opt.timestep)), 1)
+
     def _hold_current(self, ahead: float) -> None:
         """Read the current where each vehicle will be ``ahead`` seconds on, and hold it."""
         d = self.data
@@ -557,11 +578,11 @@ class MujocoPlant(Plant):
         self._hold_current(0.5 * steps * self.model.opt.timestep)
         m, d, args = self.model, self.data, self.physics_arguments()
         if mujoco_kernels.MJ_STEP_ADDRESS:
-            done = mujoco_kernels.advance_steps(
+            mujoco_kernels.advance_steps(
                 mujoco_kernels.MJ_STEP_ADDRESS, m._address, d._address,
                 self._warnings, self._unstable, steps, *args,
             )  # fmt: skip
-            if done < steps:
+            if self._warnings[self._unstable].any():  # raised on the last step too
                 self._check_warnings()
         else:
             for _ in range(steps):

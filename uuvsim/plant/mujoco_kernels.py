@@ -178,7 +178,8 @@ def advance_steps(
     Returns
     -------
     int
-        Steps done: fewer than ``steps`` if one of the ``unstable`` warnings was raised.
+        Steps done: fewer than ``steps`` if one of the ``unstable`` warnings was raised (on the
+        last step as well: check :func:`unstable_warning` after the call).
     """
     for done in range(steps):
         apply_forces(
@@ -186,10 +187,18 @@ def advance_steps(
             command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho,
         )  # fmt: skip
         _call_mj_step(mj_step_address, model_address, data_address)
-        for kind in unstable:
-            if warnings[kind] > 0:
-                return done + 1
+        if unstable_warning(warnings, unstable):
+            return done + 1
     return steps
+
+
+@njit(cache=True)
+def unstable_warning(warnings, unstable) -> bool:
+    """Whether MuJoCo has raised one of the ``unstable`` warnings (it then resets the state)."""
+    for kind in unstable:
+        if warnings[kind] > 0:
+            return True
+    return False
 
 
 @njit(cache=True)
