@@ -329,14 +329,16 @@ class GliderLowLevelController:
             # move through the water whatever FORMCTRL asked; it only drifts with the current.
             return np.zeros(3)
         v_lo, v_hi = self._speed_limits()
-        v = float(np.clip(sp[0] * self.units.length_m / ts, v_lo, v_hi))
-        w_max = np.radians(self.gains.heading.max_turn_rate_deg_s) * ts
-        w = float(np.clip(sp[2], -w_max, w_max))
-        start = self._tracked_heading()
+        # on floats (np.clip costs more than the rest of a scalar's clipping)
+        v = min(max(float(sp[0]) * self.units.length_m / ts, v_lo), v_hi)
+        w_max = float(np.radians(self.gains.heading.max_turn_rate_deg_s)) * ts
+        w = min(max(float(sp[2]), -w_max), w_max)
+        f = self.plant.flight_data(self.index, self._flight)  # once for the heading and the model
+        start = self._tracked_heading(f)
         self._ramp(start, start + w, v, ts)
         # the model flies through the water; with track = "course" v is over ground, which it
         # does not model, so the commanded movement stands
-        forward = self.predict_forward(v, ts) if self.track == "heading" else v * ts
+        forward = self._predict_forward(f, v, ts) if self.track == "heading" else v * ts
         return np.array([forward / self.units.length_m, 0.0, w])
 
     def predict_forward(self, speed: float, duration: float) -> float:
@@ -350,7 +352,12 @@ class GliderLowLevelController:
         the surface the glider floats (no glide) until its pump has turned negative again; an
         emergency climb (ESCAPE) is at full pump whatever ``speed`` is.
         """
-        f = self.plant.flight_data(self.index, self._flight)
+        return self._predict_forward(
+            self.plant.flight_data(self.index, self._flight), speed, duration
+        )
+
+    def _predict_forward(self, f: np.ndarray, speed: float, duration: float) -> float:
+        """:meth:`predict_forward` on the flight data ``f`` already read."""
         # the compiled model (lowctrl_core.predict_forward); the speed through the water by
         # math.hypot, whose last bit np.hypot does not always match
         return core.predict_forward(
@@ -371,7 +378,12 @@ class GliderLowLevelController:
         The reference ramps from the measured heading to ``heading`` over ``duration`` seconds;
         ``duration = 0`` is a step. Used by :meth:`set_setpoint`, by the tuning and by tests.
         """
-        self._ramp(self._tracked_heading(), heading, speed, duration)
+        self._ramp(
+            self._tracked_heading(self.plant.flight_data(self.index, self._flight)),
+            heading,
+            speed,
+            duration,
+        )
 
     def _ramp(self, start: float, heading: float, speed: float, duration: float) -> None:
         """The reference: from ``start`` to ``heading`` over ``duration`` s, at ``speed``."""
@@ -431,16 +443,15 @@ class GliderLowLevelController:
         sg = self.gains.speed
         return sg.k_horizontal * np.sqrt(sg.min_pump_cc), sg.k_horizontal * np.sqrt(sg.max_pump_cc)
 
-    def _tracked_heading(self) -> float:
-        """The measured heading, or with ``track = "course"`` the course over ground [rad]."""
-        f = self.plant.flight_data(self.index, self._flight)
+    def _tracked_heading(self, f: np.ndarray) -> float:
+        """The heading in the flight data ``f`` (with ``track = "course"`` the course) [rad]."""
         return float(f[core.HEADING] if self.track == "heading" else core.course(f))
 
     def _set_depth_target(self, target) -> None:
         upper, lower = self.depth_band
         if target is None:
             band = self.depth_band
-        elif np.ndim(target) == 1:
+        elif not isinstance(target, float | int) and np.ndim(target) == 1:
             band = (float(target[0]), float(target[1]))
         elif float(target) <= 0:
             band = (0.0, 0.0)
