@@ -22,6 +22,7 @@ or ``"sqp"`` (an SQP method with qpOASES and compiled functions, with an IPOPT r
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -29,7 +30,6 @@ import casadi as ca
 import numpy as np
 
 from controllers.compiled_sqp import CompiledSqp
-from uuvsim.kinematics import formation_step
 
 NO_NEIGHBOUR = 1.0e3  # formation units: where unused collision-constraint slots are parked
 NO_STABILITY_BOUND = 1.0e9  # r_k when the stability constraint does not apply this sample
@@ -351,18 +351,35 @@ class NdmpcProblem:
         return float(out["f"])
 
     def predict(self, d: np.ndarray, plan: np.ndarray, leader_plan: np.ndarray) -> np.ndarray:
-        """Displacements d_k ... d_{k+p} under ``plan`` and ``leader_plan``, shape (p+1, 3)."""
-        out = [np.asarray(d, float)]
-        for h in range(self.p):
-            out.append(formation_step(out[-1], plan[h], leader_plan[h]))
+        """Displacements d_k ... d_{k+p} under ``plan`` and ``leader_plan``, shape (p+1, 3).
+
+        :func:`uuvsim.kinematics.formation_step` over the horizon, written out on floats: it
+        runs for every agent at every sample, and NumPy's scalar operations cost more than the
+        arithmetic (the same operations in the same order: the same values).
+        """
+        dx, dy, dth = np.asarray(d, float).tolist()
+        out = [(dx, dy, dth)]
+        own, lead = np.asarray(plan, float).tolist(), np.asarray(leader_plan, float).tolist()
+        for (ux, uy, uw), (lx, ly, lw) in zip(own[: self.p], lead[: self.p], strict=True):
+            ct, st = math.cos(dth), math.sin(dth)
+            ex = dx - ux + ct * lx - st * ly
+            ey = dy - uy + st * lx + ct * ly
+            cw, sw = math.cos(uw), math.sin(uw)
+            dx, dy, dth = cw * ex + sw * ey, -sw * ex + cw * ey, dth - uw + lw
+            out.append((dx, dy, dth))
         return np.array(out)
 
     def displacement_cost(self, d: np.ndarray, d_ref: np.ndarray) -> float:
         """<d - d̄>² of eq. (18)."""
         s = self.settings
-        e = np.asarray(d, float) - d_ref
-        heading = s.rho_theta * np.sin(e[2] / 2) ** 2
-        return float(s.rho_x * e[0] ** 2 + s.rho_y * e[1] ** 2 + heading)
+        e0, e1, e2 = (
+            a - b
+            for a, b in zip(
+                np.asarray(d, float).tolist(), np.asarray(d_ref, float).tolist(), strict=True
+            )
+        )
+        heading = s.rho_theta * math.sin(e2 / 2) ** 2
+        return s.rho_x * e0**2 + s.rho_y * e1**2 + heading
 
     def stability_bound(
         self,

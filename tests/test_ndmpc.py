@@ -95,3 +95,22 @@ def test_a_first_move_that_cannot_keep_22_is_reported_infeasible_without_a_solve
     free = mpc.solve(*args, u_last=np.array([0.2, 0, 0]), neighbours=abeam)
     assert free.success, free.status
     assert np.hypot(*(abeam[0, :2] - free.plan[0, :2])) >= 0.7 - 1e-6
+
+
+def test_the_prediction_and_its_cost_are_the_models_to_the_bit(settings):
+    # predict() and displacement_cost() are written out on floats for speed: they must stay
+    # the formation model (3)-(4) and the stage cost (18) exactly
+    from uuvsim.kinematics import formation_step
+
+    problem = NdmpcProblem(settings)
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        d, d_ref = rng.normal(size=3) * 2, rng.normal(size=3)
+        plan, lead = rng.normal(size=(5, 3)) * 0.3, rng.normal(size=(5, 3)) * 0.3
+        expected = [d]
+        for h in range(5):
+            expected.append(formation_step(expected[-1], plan[h], lead[h]))
+        assert np.array_equal(problem.predict(d, plan, lead), np.array(expected))
+        e = d - d_ref
+        cost = 10 * e[0] ** 2 + 10 * e[1] ** 2 + 0.5 * np.sin(e[2] / 2) ** 2
+        assert problem.displacement_cost(d, d_ref) == float(cost)
