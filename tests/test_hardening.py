@@ -309,6 +309,33 @@ def test_nan_stops_the_run_with_a_valid_partial_log(inject, monkeypatch, tmp_pat
     assert phrase in metrics["interrupted"]
 
 
+def test_a_nan_in_a_glider_lowctrl_stops_the_mujoco_run_with_a_valid_partial_log(
+    monkeypatch, tmp_path
+):
+    # V2's LOWCTRL state turns NaN in sample 3, so its commands do: the compiled flight refuses
+    # them before any step, and the run stops as for a NaN anywhere else
+    from controllers.lowctrl import GliderLowLevelController
+
+    original = GliderLowLevelController.set_setpoint
+
+    def set_setpoint(self, *args, **kwargs):
+        applied = original(self, *args, **kwargs)
+        if self.index == 1 and self.plant.time >= 3 * 30.0 - 1e-6:
+            self._state[0]["cmd_pump"] = np.nan
+        return applied
+
+    monkeypatch.setattr(GliderLowLevelController, "set_setpoint", set_setpoint)
+    out, mujoco = tmp_path / "out", scenario_path("paper_sect5_mujoco")
+    argv = ["run", str(mujoco), "--quiet", "--no-plot", "--out", str(out)]
+    code, stderr = run_cli([*argv, "--set", "mission.samples=6"])
+    lines = stderr.splitlines()
+    assert code == 2 and len(lines) == 1, stderr
+    assert "sample 3: LOWCTRL command of V2 must be 3 finite numbers" in lines[0]
+    with xr.open_dataset(out / "trajectory.nc") as ds:
+        assert ds.attrs["complete"] == 0 and ds.sizes["sample"] == 4
+        assert np.all(np.isfinite(ds["x"].values))
+
+
 # --- Ctrl-C --------------------------------------------------------------------------------------
 
 

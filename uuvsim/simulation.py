@@ -332,23 +332,7 @@ class Simulation:
                     *self._localization_record(q, lead),
                 )
                 record.add_readings(k, readings)
-                # the sample's LOWCTRL ticks and physics in one compiled call where the plant
-                # can fly them so (the same flight); a live view needs every tick in Python
-                flown = (
-                    on_tick is None
-                    and fleet_lowctrl is not None
-                    and fleet_lowctrl.fly(self.ticks, self.lowctrl_dt)
-                )
-                for _ in range(0 if flown else self.ticks):
-                    if fleet_lowctrl is not None:
-                        self.plant.set_commands(fleet_lowctrl.tick(self.lowctrl_dt))
-                    else:
-                        for agent in self.agents:
-                            command = agent.lowctrl.tick(self.lowctrl_dt)
-                            self.plant.set_command(agent.index - 1, command)
-                    self.plant.advance(self.lowctrl_dt)
-                    if on_tick is not None:
-                        on_tick(self, k, self.plant.time)
+                self._fly_sample(k, fleet_lowctrl, on_tick)
                 self.lan.end_sample(k)
                 if progress is not None:
                     progress(k)
@@ -376,6 +360,31 @@ class Simulation:
                 self.wan,
             )
         return self._result
+
+    def _fly_sample(self, k: int, fleet_lowctrl, on_tick) -> None:
+        """The LOWCTRL ticks of sample ``k`` and the plant's physics between them."""
+        try:
+            # in one compiled call where the plant can fly them so (the same flight); a live
+            # view needs every tick in Python
+            flown = (
+                on_tick is None
+                and fleet_lowctrl is not None
+                and fleet_lowctrl.fly(self.ticks, self.lowctrl_dt)
+            )
+            for _ in range(0 if flown else self.ticks):
+                if fleet_lowctrl is not None:
+                    self.plant.set_commands(fleet_lowctrl.tick(self.lowctrl_dt))
+                else:
+                    for agent in self.agents:
+                        command = agent.lowctrl.tick(self.lowctrl_dt)
+                        self.plant.set_command(agent.index - 1, command)
+                self.plant.advance(self.lowctrl_dt)
+                if on_tick is not None:
+                    on_tick(self, k, self.plant.time)
+        except ValueError as err:  # the plant refused a LOWCTRL command that is not finite
+            raise SimulationError(
+                f"{self.scenario.source}: sample {k}: LOWCTRL {err}; run stopped"
+            ) from None
 
     def _lowctrl_fleet(self):
         """The fleet tick of the agents' LOWCTRLs, or None to tick them one by one.
