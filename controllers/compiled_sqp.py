@@ -193,18 +193,16 @@ class CompiledSqp:
         }
         self._res = {name_: np.zeros(self._sqp.nnz_out(name_)) for name_ in self._sqp.name_out()}
         with _quiet_stdout:  # a buffer has its own memory, and so its own QP solver
-            self._sqp_buffer, self._sqp_eval = self._sqp.buffer()
-        for i, name_ in enumerate(self._sqp.name_in()):
-            self._sqp_buffer.set_arg(i, memoryview(self._in[name_]))
-        for i, name_ in enumerate(self._sqp.name_out()):
-            self._sqp_buffer.set_res(i, memoryview(self._res[name_]))
+            self._sqp_buffer, self._sqp_eval = bind_buffers(
+                self._sqp,
+                [self._in[name_] for name_ in self._sqp.name_in()],
+                [self._res[name_] for name_ in self._sqp.name_out()],
+            )
         self._check_out = [np.zeros(self._check.nnz_out(i)) for i in range(self._check.n_out())]
-        self._check_buffer, self._check_eval = self._check.buffer()
         check_args = [self._res["x"], self._in["p"], self._res["lam_g"], self._res["lam_x"]]
-        for i, a in enumerate(check_args):
-            self._check_buffer.set_arg(i, memoryview(a))
-        for i, a in enumerate(self._check_out):
-            self._check_buffer.set_res(i, memoryview(a))
+        self._check_buffer, self._check_eval = bind_buffers(
+            self._check, check_args, self._check_out
+        )
         self._extra_shapes = [e.shape for e in extras]
         self._extras_of = ca.Function(f"{name}_extras", [x, p], extras) if extras else None
         rescue = {
@@ -326,6 +324,27 @@ def _oracle_functions(name, x, p, f, g) -> list[ca.Function]:
         f"jac_{name}_fg", jac.sx_in(), jac.call(jac.sx_in()), jac.name_in(), jac.name_out()
     )
     return [fg, jac, jac_fg, hess_fn]
+
+
+def bind_buffers(function: ca.Function, inputs: list, outputs: list) -> tuple:
+    """Bind NumPy arrays to ``function``'s inputs and outputs, for calls in place.
+
+    A plain call converts every argument to and from CasADi's matrices (tens of microseconds);
+    evaluating the buffer reads ``inputs`` and writes ``outputs`` where they are.
+
+    Returns
+    -------
+    buffer, evaluate
+        CasADi's buffer (keep it: it holds the pointers, and ``ret()`` tells a solver's
+        status) and the callable that evaluates the function. The arrays must stay alive and
+        keep their size.
+    """
+    buffer, evaluate = function.buffer()
+    for i, a in enumerate(inputs):
+        buffer.set_arg(i, memoryview(a))
+    for i, a in enumerate(outputs):
+        buffer.set_res(i, memoryview(a))
+    return buffer, evaluate
 
 
 class _QuietStdout:

@@ -71,12 +71,6 @@ from uuvsim.errors import UserError
 from uuvsim.plant.mujoco_kernels import FLIGHT_FIELDS
 
 GAINS_DIR = Path(__file__).resolve().parent / "gains"  # committed default gains, per vehicle
-# The movement LOWCTRL predicts for the coming sample (see ``predict_forward``): the horizontal
-# speed through the water follows the steady glide of the pump volume with this lag (vehicle
-# inertia, pitch settling and the speed PI lumped; fitted on the MuJoCo Slocum: 8 s leaves
-# 0.6 m rms of the 2 m rms the commanded movement misses per 30 s sample), in steps of 1 s.
-SPEED_LAG_S = 8.0
-PREDICT_STEP_S = 1.0
 
 
 class _Strict(BaseModel):
@@ -247,7 +241,6 @@ class GliderLowLevelController:
         self.fault = None
         # Load (or on a new machine compile) the compiled ticks now, during set-up.
         core.tick(self._state.copy(), self._gains, plant.flight_data(index), self.dt, self._out)
-        core.tick_failed(self._state.copy(), plant.flight_data(index), self._out)
 
     def _bind(self, state_row: np.ndarray, gains_row: np.ndarray) -> None:
         """Keep the state and gains in rows of a fleet's arrays (see :class:`FleetLowctrl`).
@@ -328,9 +321,9 @@ class GliderLowLevelController:
             # Floating for SURFACE: no glide and no flow over the rudder, so the glider does not
             # move through the water whatever FORMCTRL asked; it only drifts with the current.
             return np.zeros(3)
-        v_lo, v_hi = self._speed_limits()
+        g = self._gains[0]  # the speed envelope as the compiled tick holds it
         # on floats (np.clip costs more than the rest of a scalar's clipping)
-        v = min(max(float(sp[0]) * self.units.length_m / ts, v_lo), v_hi)
+        v = min(max(float(sp[0]) * self.units.length_m / ts, g["v_lo"]), g["v_hi"])
         w_max = float(np.radians(self.gains.heading.max_turn_rate_deg_s)) * ts
         w = min(max(float(sp[2]), -w_max), w_max)
         f = self.plant.flight_data(self.index, self._flight)  # once for the heading and the model
@@ -347,8 +340,8 @@ class GliderLowLevelController:
         A small model of the dive cycle, run from the vehicle's present state: the speed
         reference passes LOWCTRL's pre-filter, the pump moves at its rate limit to the
         feed-forward volume (its sign reversing where the tick's own mode rule inflects), and
-        the horizontal speed lags the steady glide of the pump
-        volume by ``SPEED_LAG_S``; the depth follows at the glide slope tan(glide pitch). At
+        the horizontal speed lags the steady glide of the pump volume by
+        ``lowctrl_core.SPEED_LAG_S``; the depth follows at the glide slope tan(glide pitch). At
         the surface the glider floats (no glide) until its pump has turned negative again; an
         emergency climb (ESCAPE) is at full pump whatever ``speed`` is.
         """
@@ -367,9 +360,6 @@ class GliderLowLevelController:
             math.hypot(f[core.WATER_X], f[core.WATER_Y]),
             float(speed),
             float(duration),
-            self._emergency,
-            SPEED_LAG_S,
-            PREDICT_STEP_S,
         )
 
     def set_reference(self, heading: float, speed: float, duration: float = 0.0) -> None:
@@ -398,10 +388,7 @@ class GliderLowLevelController:
         """One LOWCTRL sample: read the vehicle, return its command (rudder rad, battery m, cc)."""
         dt = self.dt if dt is None else float(dt)
         f = self.plant.flight_data(self.index, self._flight)
-        if self.fault is not None:
-            core.tick_failed(self._state, f, self._out)  # the actuators are frozen
-        else:
-            core.tick(self._state, self._gains, f, dt, self._out)
+        core.tick(self._state, self._gains, f, dt, self._out)  # a fault sets the failed path
         return self._out.copy()
 
     @property

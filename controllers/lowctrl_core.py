@@ -2,7 +2,7 @@
 
 :class:`controllers.lowctrl.GliderLowLevelController` keeps the interface, the gains and what
 changes once per formation sample (set-point, depth target, faults); every LOWCTRL sample it
-calls :func:`tick` (or :func:`tick_failed`) here with the vehicle's flight data, or
+calls :func:`tick` here with the vehicle's flight data, or
 :class:`controllers.lowctrl.FleetLowctrl` calls :func:`tick_fleet` for every glider at once.
 The design is described in the ``controllers.lowctrl`` module docstring; this module is the
 same design written so that Numba compiles it, since a fleet runs it some 600 times per
@@ -29,6 +29,12 @@ from uuvsim.plant.mujoco_kernels import FLIGHT_FIELDS
 MIN_SPEED = 0.05  # m/s, below this the speed schedule and the rudder feed-forward saturate
 CURRENT_TAU = 60.0  # s, time constant of the low-pass current estimate
 INFLECT_TOL_CC = 20.0  # cc, the pump is "reversing" until this close to its command
+# The movement LOWCTRL predicts for the coming sample (see ``predict_forward``): the horizontal
+# speed through the water follows the steady glide of the pump volume with this lag (vehicle
+# inertia, pitch settling and the speed PI lumped; fitted on the MuJoCo Slocum: 8 s leaves
+# 0.6 m rms of the 2 m rms the commanded movement misses per 30 s sample), in steps of 1 s.
+SPEED_LAG_S = 8.0
+PREDICT_STEP_S = 1.0
 SURFACE_DEPTH = 0.5  # m, shallower than this the glider is at the surface (antenna out)
 PITCH_OFF = np.radians(5.0)  # rad, pitch error beyond which the speed loop does not integrate
 
@@ -157,15 +163,17 @@ def _update_mode(s, g, f):
 
 
 @njit(cache=True)
-def predict_forward(state, gains, f, v_h, speed, duration, emergency, speed_lag, step_s):
+def predict_forward(state, gains, f, v_h, speed, duration):
     """The horizontal distance [m] through the water flown in ``duration`` s at ``speed``.
 
     See :meth:`controllers.lowctrl.GliderLowLevelController.predict_forward`; ``v_h`` is the
-    present horizontal speed through the water [m/s], ``emergency`` an ESCAPE climb.
+    present horizontal speed through the water [m/s]. An ESCAPE climb is the state's
+    ``full_climb``.
     """
     s, g = state[0], gains[0]
     slope = np.tan(g.glide_pitch)
-    steps = max(1, int(round(duration / step_s)))
+    emergency = s.full_climb == 1
+    steps = max(1, int(round(duration / PREDICT_STEP_S)))
     h = duration / steps
     mode = _band_mode(s.mode, s.band_lower)
     depth, pump, vz = f[DEPTH], f[PUMP_CC], abs(f[WATER_Z])
@@ -179,11 +187,11 @@ def predict_forward(state, gains, f, v_h, speed, duration, emergency, speed_lag,
         volume = min(max((v_ref / g.k_horizontal) ** 2, g.min_pump), g.max_pump)
         full_pump = mode == SURFACED or (mode == SURFACE and emergency)
         target = sign * (g.hi_pump if full_pump else volume)
-        pump += min(max(target - pump, -rate * h), rate * h)
+        pump = _limited(pump, target, g.lo_pump, g.hi_pump, rate, h)
         if depth < SURFACE_DEPTH and pump > 0:
             v_new = 0.0  # buoyant at the surface: floats (no glide) until the pump is negative
         else:
-            v_new = v_h + h / speed_lag * (g.k_horizontal * np.sqrt(abs(pump)) - v_h)
+            v_new = v_h + h / SPEED_LAG_S * (g.k_horizontal * np.sqrt(abs(pump)) - v_h)
         depth = max(depth - np.copysign(1.0, pump) * slope * v_new * h, 0.0)
         distance += 0.5 * (v_h + v_new) * h
         v_h, vz = v_new, slope * v_new
@@ -256,7 +264,12 @@ def _limited(cmd, target, lo, hi, rate, dt):
 
 @njit(cache=True)
 def tick(state, gains, f, dt, out):
-    """One LOWCTRL sample of a healthy controller; the command is written to ``out``.
+    """One LOWCTRL sample; the command is written to ``out``.
+
+    A failed controller (its state's ``failed`` flag) commands nothing: the actuators are
+    frozen where they are (the plant ignores commands), so the command written is their
+    position, and the integrals are forgotten so that a recovery starts bumpless from the
+    state the vehicle is in then.
 
     Parameters
     ----------
@@ -272,33 +285,26 @@ def tick(state, gains, f, dt, out):
         Rudder [rad], battery [m], pump [cc]: the travel and rate limits already applied, as
         the plant applies them, so that the anti-windup sees what is really flown.
     """
-    _tick_one(state[0], gains[0], f, dt, out)
-
-
-@njit(cache=True)
-def tick_failed(state, f, out):
-    """One LOWCTRL sample of a failed controller: nothing is commanded, the integrals reset.
-
-    The actuators are frozen where they are (the plant ignores commands), so the command
-    written to ``out`` is their position; the integrals are forgotten so that a recovery starts
-    bumpless from the state the vehicle is in then. Arguments as :func:`tick`.
-    """
-    _failed_one(state[0], f, out)
+    _sample(state[0], gains[0], f, dt, out)
 
 
 @njit(cache=True)
 def tick_fleet(states, gains, flights, dt, outs):
-    """One LOWCTRL sample of a fleet: :func:`tick` or :func:`tick_failed` of vehicle ``i``.
+    """One LOWCTRL sample of a fleet: :func:`tick` of vehicle ``i``.
 
-    ``states`` and ``gains`` are (n,) record arrays (a state's ``failed`` flag picks the
-    path), ``flights`` (n, len(FLIGHT_FIELDS)) and ``outs`` (n, 3), row ``i`` that of vehicle
-    ``i``.
+    ``states`` and ``gains`` are (n,) record arrays, ``flights`` (n, len(FLIGHT_FIELDS)) and
+    ``outs`` (n, 3), row ``i`` that of vehicle ``i``.
     """
     for i in range(states.shape[0]):
-        if states[i].failed:
-            _failed_one(states[i], flights[i], outs[i])
-        else:
-            _tick_one(states[i], gains[i], flights[i], dt, outs[i])
+        _sample(states[i], gains[i], flights[i], dt, outs[i])
+
+
+@njit(cache=True)
+def _sample(s, g, f, dt, out):
+    if s.failed:
+        _failed_one(s, f, out)
+    else:
+        _tick_one(s, g, f, dt, out)
 
 
 @njit(cache=True)

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from controllers.compiled_sqp import CompiledSqp
+from controllers.compiled_sqp import CompiledSqp, bind_buffers
 
 NO_NEIGHBOUR = 1.0e3  # formation units: where unused collision-constraint slots are parked
 NO_STABILITY_BOUND = 1.0e9  # r_k when the stability constraint does not apply this sample
@@ -131,10 +131,7 @@ class _InPlace:
             raise ValueError(f"{function.name()}: dense inputs and output expected")
         self._in = [np.zeros(function.nnz_in(i)) for i in range(function.n_in())]
         self._out = np.zeros(function.nnz_out(0))
-        self._buffer, self._eval = function.buffer()
-        for i, a in enumerate(self._in):
-            self._buffer.set_arg(i, memoryview(a))
-        self._buffer.set_res(0, memoryview(self._out))
+        self._buffer, self._eval = bind_buffers(function, self._in, [self._out])
 
     def __call__(self, *args: np.ndarray) -> np.ndarray:
         for a, value in zip(self._in, args, strict=True):

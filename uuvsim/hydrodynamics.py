@@ -130,8 +130,8 @@ def wet_fraction(z: float, radius: float) -> float:
 
 
 def immersion(z: np.ndarray, radius: float) -> np.ndarray:
-    """:func:`wet_fraction` of each height in ``z``."""
-    return np.clip(0.5 - np.asarray(z, float) / (2.0 * radius), 0.0, 1.0)
+    """:func:`wet_fraction` of each height in ``z`` (read-outs and tests, not a hot path)."""
+    return np.vectorize(wet_fraction, otypes=[float])(z, radius)
 
 
 def packed_parameters(p: GliderHydro) -> np.ndarray:

@@ -297,8 +297,7 @@ class Localization:
             self.guard_fired += 1
             self.guard_gaps.clear()
             # restart from the current estimate with a broad covariance; GPS fixes re-anchor it
-            sigma = self.initial_sigma * 3
-            p0 = np.tile([sigma**2, sigma**2, np.radians(10.0) ** 2], self.n)
+            p0 = initial_variances(self.n, self.initial_sigma * 3, np.radians(10.0))
             self.filter = AdaptiveEkf(self.filter.x, p0, self.settings)
             return True
         return False

@@ -464,9 +464,11 @@ class AdaptiveEkf:
 INITIAL_HEADING_SIGMA = np.radians(5.0)  # rad, the AHRS-aligned heading at the start
 
 
-def initial_variances(n_vehicles: int, position_sigma: float) -> np.ndarray:
-    """Diagonal of the initial covariance: ``position_sigma`` in x and y, 5 deg in heading."""
-    return np.tile([position_sigma**2, position_sigma**2, INITIAL_HEADING_SIGMA**2], n_vehicles)
+def initial_variances(
+    n_vehicles: int, position_sigma: float, heading_sigma: float = INITIAL_HEADING_SIGMA
+) -> np.ndarray:
+    """Diagonal of the initial covariance: ``position_sigma`` in x and y, then the heading's."""
+    return np.tile([position_sigma**2, position_sigma**2, heading_sigma**2], n_vehicles)
 
 
 def state_error(x_est, x_true) -> np.ndarray:

@@ -321,7 +321,7 @@ class MujocoPlant(Plant):
         kernel : numba dispatcher
             The compiled flight, :func:`controllers.lowctrl_flight.fly`: it is called as
             ``kernel(ticks, dt, t_target, time, hold, *controller, <the plant's arrays>)`` and
-            returns ``(done, status, vehicle, t_target, time)``.
+            returns ``(done, status, vehicle, t_target)``.
         ticks : int
             Controller samples.
         dt : float
