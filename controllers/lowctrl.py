@@ -304,8 +304,9 @@ class GliderLowLevelController:
             The normalised control the formation layer should take as applied: the setpoint
             within what the glider can fly (v inside the speed envelope, s = 0, w within the
             turn-rate limit) with v replaced by the forward movement predicted for the sample
-            (:meth:`predict_forward`; with ``track = "course"`` the commanded one), or zeros
-            while LOWCTRL is failed or the glider floats at the surface.
+            (:meth:`predict_forward`; with ``track = "course"`` the commanded one); zeros
+            while the glider floats at the surface. While LOWCTRL is failed, the movement the
+            glider makes on its own (:meth:`glide_on`), or zeros under ESCAPE.
         """
         sp = np.asarray(setpoint, float)
         ts = self.units.sample_s
@@ -315,8 +316,10 @@ class GliderLowLevelController:
         self._set_depth_target(depth_target_m)
         if self.fault is not None:
             if emergency:
+                # ESCAPE's ascent on the dropped weight: the fleet plans round it as not moving
                 self.plant.drop_weight(self.index)
-            return np.zeros(3)
+                return np.zeros(3)
+            return self.glide_on()
         if self._state[0]["band_lower"] <= 0 and self.mode == "surfaced":
             # Floating for SURFACE: no glide and no flow over the rudder, so the glider does not
             # move through the water whatever FORMCTRL asked; it only drifts with the current.
@@ -333,6 +336,18 @@ class GliderLowLevelController:
         # does not model, so the commanded movement stands
         forward = self._predict_forward(f, v, ts) if self.track == "heading" else v * ts
         return np.array([forward / self.units.length_m, 0.0, w])
+
+    def glide_on(self) -> np.ndarray:
+        """The normalised movement over the next sample of a glider whose actuators froze.
+
+        With its pump, battery and rudder stuck, a glider does not stop: it glides on as it
+        was, at its speed through the water and turn rate (a frozen Slocum at 0.44 m/s covers
+        13 m a sample). Near zero once it floats at the surface.
+        """
+        f = self.plant.flight_data(self.index, self._flight)
+        ts = self.units.sample_s
+        forward = math.hypot(f[core.WATER_X], f[core.WATER_Y]) * ts
+        return np.array([forward / self.units.length_m, 0.0, float(f[core.YAW_RATE]) * ts])
 
     def predict_forward(self, speed: float, duration: float) -> float:
         """The horizontal distance [m] through the water flown in ``duration`` s at ``speed``.

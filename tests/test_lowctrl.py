@@ -97,7 +97,7 @@ def test_escape_surfaces_a_frozen_glider_with_the_drop_weight():
     plant.set_actuator_freeze(0, True)
     assert ctrl.health() == (False, False)
     applied = ctrl.set_setpoint([0.3, 0.0, 0.1], emergency=True)
-    assert np.all(applied == 0)
+    assert np.all(applied == 0)  # the fleet plans round an escaping glider as not moving
     assert plant.weight_dropped(0)
     _fly(plant, ctrl, 400.0)
     assert plant.depths()[0] < 0.5
@@ -117,8 +117,28 @@ def test_set_setpoint_returns_what_the_glider_flies():
     assert 0 < v <= v_min + 1e-9
     assert ctrl.speed_ref == pytest.approx(v_min)
     assert s == 0 and w == pytest.approx(np.pi / 2)
+
+
+def test_a_frozen_glider_reports_the_movement_it_glides_on():
+    # frozen in a fast turning dive, the glider does not stop: what LOWCTRL reports as applied
+    # is what it flies over the next sample (zero would miss it by 13 m)
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 20.0)], timestep=DT, seabed_depth=400)
+    units = FormationUnits(30.0, 30.0)
+    ctrl = GliderLowLevelController(plant, 0, units, depth_band=(10.0, 300.0))
+    for _ in range(3):
+        ctrl.set_setpoint([0.44, 0.0, 0.15])
+        _fly(plant, ctrl, 30.0)
     ctrl.fault = LowLevelFault(recoverable=True)
-    assert np.all(ctrl.set_setpoint([0.3, 0.0, 0.1]) == 0)
+    plant.set_actuator_freeze(0, True)
+    for _ in range(3):
+        forward, sway, turn = ctrl.set_setpoint([0.1, 0.0, -0.3])
+        plant.reset_water_track()
+        _fly(plant, ctrl, 30.0)
+        flown_forward, _, flown_turn = plant.water_track()[0]
+        assert flown_forward / units.length_m > 0.3
+        assert forward == pytest.approx(flown_forward / units.length_m, rel=0.05)
+        assert sway == 0 and turn == pytest.approx(flown_turn, abs=0.02)
+        assert abs(flown_turn) > 0.05  # the rudder froze over
 
 
 def _three_gliders(dt=0.5):

@@ -50,9 +50,15 @@ def test_a_frozen_glider_flies_on_its_frozen_actuators(mission):
     rec = result.record
     frozen = slice(56, 60)
     assert np.all(rec.fault_state[frozen, 0] == AgentStatus.VEHICLE_FAULT)
-    assert np.all(rec.u[frozen, 0] == 0)  # FORMCTRL applies nothing ...
     step = np.linalg.norm(np.diff(rec.q[55:60, 0, :2], axis=0), axis=-1)
-    assert np.all(step > 0.02)  # ... but the glider moves on its frozen actuators
+    assert np.all(step > 0.02)  # the glider moves on its frozen actuators ...
+    # ... and reports that movement as applied: through the water (the 0.05 m/s east current
+    # is 0.05 units a sample), what it flies over the next sample
+    through_water = np.diff(rec.q[56:61, 0, :2], axis=0) - [0.05, 0.0]
+    flown = np.linalg.norm(through_water, axis=-1)
+    assert np.all(flown > 0.1)
+    assert rec.u[frozen, 0, 0] == pytest.approx(flown, rel=0.05)
+    assert np.all(rec.u[frozen, 0, 1] == 0)
 
 
 def test_metrics_carry_the_realtime_factor(mission):
