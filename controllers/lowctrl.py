@@ -170,6 +170,14 @@ def save_gains(gains: Gains, path: str | Path) -> Path:
     return path
 
 
+def _water_speed(f: np.ndarray) -> float:
+    """Horizontal speed through the water [m/s] from flight data ``f``.
+
+    By math.hypot, whose last bit np.hypot does not always match.
+    """
+    return math.hypot(f[core.WATER_X], f[core.WATER_Y])
+
+
 class GliderLowLevelController:
     """LOWCTRL of one MuJoCo glider (see the module docstring for the design).
 
@@ -346,7 +354,7 @@ class GliderLowLevelController:
         """
         f = self.plant.flight_data(self.index, self._flight)
         ts = self.units.sample_s
-        forward = math.hypot(f[core.WATER_X], f[core.WATER_Y]) * ts
+        forward = _water_speed(f) * ts
         return np.array([forward / self.units.length_m, 0.0, float(f[core.YAW_RATE]) * ts])
 
     def predict_forward(self, speed: float, duration: float) -> float:
@@ -366,13 +374,12 @@ class GliderLowLevelController:
 
     def _predict_forward(self, f: np.ndarray, speed: float, duration: float) -> float:
         """:meth:`predict_forward` on the flight data ``f`` already read."""
-        # the compiled model (lowctrl_core.predict_forward); the speed through the water by
-        # math.hypot, whose last bit np.hypot does not always match
+        # the compiled model (lowctrl_core.predict_forward)
         return core.predict_forward(
             self._state,
             self._gains,
             f,
-            math.hypot(f[core.WATER_X], f[core.WATER_Y]),
+            _water_speed(f),
             float(speed),
             float(duration),
         )

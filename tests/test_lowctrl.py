@@ -119,6 +119,14 @@ def test_set_setpoint_returns_what_the_glider_flies():
     assert s == 0 and w == pytest.approx(np.pi / 2)
 
 
+def _applied_and_flown(plant, ctrl, setpoint, **kwargs):
+    """Set ``setpoint``, fly one 30 s sample; return the applied and the water track flown."""
+    applied = ctrl.set_setpoint(setpoint, **kwargs)
+    plant.reset_water_track()
+    _fly(plant, ctrl, 30.0)
+    return applied, plant.water_track()[0]
+
+
 def test_a_frozen_glider_reports_the_movement_it_glides_on():
     # frozen in a fast turning dive, the glider does not stop: what LOWCTRL reports as applied
     # is what it flies over the next sample (zero would miss it by 13 m)
@@ -131,10 +139,8 @@ def test_a_frozen_glider_reports_the_movement_it_glides_on():
     ctrl.fault = LowLevelFault(recoverable=True)
     plant.set_actuator_freeze(0, True)
     for _ in range(3):
-        forward, sway, turn = ctrl.set_setpoint([0.1, 0.0, -0.3])
-        plant.reset_water_track()
-        _fly(plant, ctrl, 30.0)
-        flown_forward, _, flown_turn = plant.water_track()[0]
+        (forward, sway, turn), flown = _applied_and_flown(plant, ctrl, [0.1, 0.0, -0.3])
+        flown_forward, _, flown_turn = flown
         assert flown_forward / units.length_m > 0.3
         assert forward == pytest.approx(flown_forward / units.length_m, rel=0.05)
         assert sway == 0 and turn == pytest.approx(flown_turn, abs=0.02)
@@ -367,10 +373,8 @@ def test_the_applied_movement_is_the_one_flown():
     for _ in range(8):
         ctrl.set_setpoint([0.15, 0.0, 0.0])
         _fly(plant, ctrl, 30.0)
-    applied = ctrl.set_setpoint([0.4, 0.0, 0.0])[0]
-    plant.reset_water_track()
-    _fly(plant, ctrl, 30.0)
-    flown = plant.water_track()[0, 0] / units.length_m
+    applied, track = _applied_and_flown(plant, ctrl, [0.4, 0.0, 0.0])
+    applied, flown = applied[0], track[0] / units.length_m
     assert abs(applied - flown) < 0.3 * abs(0.4 - flown)
 
 
@@ -385,9 +389,7 @@ def test_the_applied_movement_of_a_surfacing_is_the_one_flown():
         _fly(plant, ctrl, 30.0)
     targets = [0.0] * 5 + [20.0]
     for target in targets:
-        applied = ctrl.set_setpoint([0.1, 0.0, 0.0], depth_target_m=target)[0]
-        plant.reset_water_track()
-        _fly(plant, ctrl, 30.0)
-        flown = plant.water_track()[0, 0] / units.length_m
+        applied, track = _applied_and_flown(plant, ctrl, [0.1, 0.0, 0.0], depth_target_m=target)
+        applied, flown = applied[0], track[0] / units.length_m
         assert abs(applied - flown) < 0.03 + 0.2 * abs(0.1 - flown), (target, applied, flown)
     assert ctrl.mode == "dive"
