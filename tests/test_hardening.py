@@ -234,8 +234,10 @@ def test_any_scenario_mutation_runs_or_fails_with_one_line(mutation):
             assert re.split(r"[.\[]", reported)[0] in TOP_FIELDS, rest
 
 
-def test_unknown_vehicle_model_names_the_file_and_the_field(tmp_path):
-    text = scenario_path("paper_sect5_mujoco").read_text()
+@pytest.mark.parametrize("scenario", ["paper_sect5_mujoco", "paper_sect5"])
+def test_unknown_vehicle_model_names_the_file_and_the_field(tmp_path, scenario):
+    # on the kinematic plant as well, which has no use for the model
+    text = scenario_path(scenario).read_text()
     path = tmp_path / "glider.toml"
     path.write_text(text.replace('name = "V2"', 'name = "V2"\nmodel = "seaglider"', 1))
     out = tmp_path / "out"

@@ -21,3 +21,8 @@ def data_dir(name: str) -> Path:
             f"{path}: folder not found; install uuvsim from a checkout with 'pip install -e .'"
         )
     return path
+
+
+def vehicle_models() -> list[str]:
+    """Names of the vehicle models: the folders ``models/<name>/`` holding ``<name>.xml``."""
+    return sorted(p.name for p in data_dir("models").iterdir() if (p / f"{p.name}.xml").is_file())

@@ -35,7 +35,7 @@ from pydantic import (
 from uuvsim.currents import CurrentConfig
 from uuvsim.errors import ScenarioError, UserError
 from uuvsim.formation import FormationTree, Slot
-from uuvsim.resources import data_dir
+from uuvsim.resources import data_dir, vehicle_models
 
 DEFAULT_SCENARIO = "paper_sect5"
 
@@ -359,8 +359,12 @@ class Scenario(_Section):
         names = [v.name for v in self.vehicles]
         if len(set(names)) != len(names):
             raise _FieldError(("vehicles",), f"expected unique vehicle names, got {names}")
-        used = set()
+        used, models = set(), vehicle_models()
         for i, v in enumerate(self.vehicles):
+            if v.model not in models:  # on any plant: a kinematic run must not accept a typo
+                raise _FieldError(
+                    ("vehicles", i, "model"), f"one of {', '.join(models)}, got {v.model!r}"
+                )
             slot = v.slot if v.slot is not None else i + 1
             if slot not in slot_ids:
                 raise _FieldError(("vehicles", i, "slot"), f"expected one of the slots, got {slot}")
