@@ -14,6 +14,12 @@ move against the nearest vehicles, and the stability constraint (20)-(21) on the
 the shifted previous plan. The stability constraint can be hard, soft (an exact L1 penalty on its
 violation, so it holds whenever it can) or off.
 
+A vehicle that cannot stop (a glider: v_min > 0) cannot always meet (22): a neighbour ahead
+inside the safety distance comes closer whatever it does. The *evasive* variant of the problem
+(``evasive=True``) is for those samples: the first move keeps what clearance the best admissible
+move keeps, and every neighbour whose plan is known is kept at the collision distance, hard, along
+its predicted path over the whole horizon.
+
 The problem is a CasADi ``nlpsol`` with every changing quantity a parameter, so each sample costs
 one call and no rebuild. ``settings.solver`` picks the backend: ``"ipopt"`` (IPOPT, the reference)
 or ``"sqp"`` (an SQP method with qpOASES and compiled functions, with an IPOPT rescue; see
@@ -34,6 +40,7 @@ from controllers.compiled_sqp import CompiledSqp, bind_buffers
 NO_NEIGHBOUR = 1.0e3  # formation units: where unused collision-constraint slots are parked
 NO_STABILITY_BOUND = 1.0e9  # r_k when the stability constraint does not apply this sample
 CLEARANCE_PENALTY = 1.0e2  # weight of the later-step clearance slack (formation units squared)
+EVASIVE_GRID = 21  # first moves tried per admissible control range by the evasive problem
 
 
 @dataclass(frozen=True)
@@ -85,6 +92,11 @@ class NdmpcSettings:
     def max_increment(self) -> np.ndarray:
         """Increment bounds of (v, s, w) per sample."""
         return np.array([self.dv_max, self.ds_max, self.dw_max])
+
+    @property
+    def can_stop(self) -> bool:
+        """Whether the bounds admit no movement at all (a glider's v_min > 0 does not)."""
+        return bool(np.all(self.lower[:2] <= 0.0) and np.all(self.upper[:2] >= 0.0))
 
     @property
     def safety_distance(self) -> float:
@@ -167,6 +179,9 @@ class NdmpcProblem:
         Horizon, bounds, weights, collision distance and solver options.
     ipopt_options : dict, optional
         Extra CasADi/IPOPT options for the IPOPT solves (the backend, or the fast backend's rescue).
+    evasive : bool
+        Build the evasive variant, for the samples where (22) cannot hold (see the module
+        docstring); it needs ``settings.stability == "off"``.
 
     Examples
     --------
@@ -178,8 +193,13 @@ class NdmpcProblem:
     (True, True)
     """
 
-    def __init__(self, settings: NdmpcSettings, ipopt_options: dict | None = None):
+    def __init__(
+        self, settings: NdmpcSettings, ipopt_options: dict | None = None, evasive: bool = False
+    ):
+        if evasive and settings.stability != "off":
+            raise ValueError("the evasive problem has no stability constraint: stability='off'")
         self.settings = s = settings
+        self.evasive = evasive
         p, m = s.horizon, s.neighbours
         self.p, self.m = p, m
         U = ca.SX.sym("U", 3, p)
@@ -227,6 +247,8 @@ class NdmpcProblem:
         # predicted with their broadcast plans and the same distance is kept softly (an exact L1
         # penalty), so that the plan steers round a stopped vehicle instead of running into (22)
         # again at every sample.
+        # The evasive variant instead keeps d, hard, from every neighbour with a fresh plan along
+        # its predicted path, from the first move on (NBW = 0 makes the constraint 0 >= 0).
         safety = s.safety_distance
         shortfall = []  # per neighbour, the slack its later-step clearances need
         for j in range(m):
@@ -234,6 +256,13 @@ class NdmpcProblem:
             lbg.append(0.0)
             ubg.append(ca.inf)
             dn = NB[:, j]
+            if evasive:
+                for h in range(p):
+                    dn = _formation_step(dn, U[:, h], NBU[3 * h : 3 * h + 3, j])
+                    g.append(NBW[j] * (ca.sumsqr(dn[:2]) - s.collision_distance**2))
+                    lbg.append(0.0)
+                    ubg.append(ca.inf)
+                continue
             worst = 0
             for h in range(p - 1):
                 dn = _formation_step(dn, U[:, h], NBU[3 * h : 3 * h + 3, j])
@@ -244,7 +273,7 @@ class NdmpcProblem:
                 worst = ca.fmax(worst, safety**2 - ca.sumsqr(nxt[:2]))
             shortfall.append(worst)
             cost += CLEARANCE_PENALTY * NBW[j] * clear[j]
-        x = ca.vertcat(ca.vec(U), clear)
+        x = ca.vec(U) if evasive else ca.vertcat(ca.vec(U), clear)
         if s.stability != "off":
             # (20): terminal stage of the shifted previous plan completed by the new last control
             dc = d0
@@ -296,10 +325,11 @@ class NdmpcProblem:
             **(ipopt_options or {}),
         }
         self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
-        lbx = np.concatenate([np.tile(s.lower, p), np.zeros(m)])
+        slacks = 0 if evasive else m
+        lbx = np.concatenate([np.tile(s.lower, p), np.zeros(slacks)])
         # a clearance slack never needs more than safety²; the bound keeps the SQP steps finite
         # where a slack costs nothing (a neighbour without a fresh plan)
-        ubx = np.concatenate([np.tile(s.upper, p), np.full(m, safety**2)])
+        ubx = np.concatenate([np.tile(s.upper, p), np.full(slacks, safety**2)])
         if self._has_slack:
             lbx, ubx = np.append(lbx, 0.0), np.append(ubx, np.inf)
         self._lbx, self._ubx = lbx, ubx
@@ -310,7 +340,7 @@ class NdmpcProblem:
         if s.solver == "sqp":
             self._solver = None
             self._fast = CompiledSqp(
-                f"ndmpc_{s.stability}_p{p}_m{m}",
+                f"ndmpc_{'evasive' if evasive else s.stability}_p{p}_m{m}",
                 nlp,
                 lbx,
                 ubx,
@@ -450,6 +480,32 @@ class NdmpcProblem:
                 return np.array(clearance), "no admissible first move keeps (22) for a neighbour"
         return np.array(clearance), ""
 
+    def _evasive_clearance(self, nb, trust, clearance, u_last):
+        """First-move clearances of the evasive problem, and why there are none.
+
+        The admissible (v, s) box of the first move is searched on a grid for the move that
+        falls least short of (22)'s clearance from every neighbour; each neighbour is then held
+        to what that move keeps (at most (22)'s), so the first move is feasible. A neighbour
+        whose plan is known is held to d only: the problem keeps d from it over the horizon.
+        """
+        s = self.settings
+        lo = np.maximum(s.lower, u_last - s.max_increment)[:2]
+        hi = np.minimum(s.upper, u_last + s.max_increment)[:2]
+        if np.any(lo > hi):
+            return clearance, "the last control is farther from the bounds than one increment"
+        surge, sway = np.meshgrid(
+            np.linspace(lo[0], hi[0], EVASIVE_GRID),
+            np.linspace(lo[1], hi[1], EVASIVE_GRID if hi[1] > lo[1] else 1),
+            indexing="ij",
+        )
+        moves = np.stack([surge.ravel(), sway.ravel()], axis=1)
+        kept = ((nb[None, :, :2] - moves[:, None, :]) ** 2).sum(axis=2)  # (moves, neighbours)
+        best = np.argmax((kept - clearance).min(axis=1))
+        out = np.minimum(clearance, kept[best] * (1.0 - 1e-6) ** 2)
+        known = (trust > 0) & (nb[:, 0] < NO_NEIGHBOUR)
+        out[known] = np.minimum(out[known], s.collision_distance**2)
+        return out, ""
+
     def solve(
         self,
         d: np.ndarray,
@@ -512,6 +568,8 @@ class NdmpcProblem:
             trust[: len(order)] = np.asarray(given, float)[order]
         t0 = time.perf_counter()
         first_move, infeasible = self._first_move_clearance(nb, u_last)
+        if self.evasive:
+            first_move, infeasible = self._evasive_clearance(nb, trust, first_move, u_last)
         params = np.concatenate(
             [
                 d,

@@ -104,6 +104,7 @@ def compute_metrics(result: RunResult) -> dict:
             "solves": sum(s.solves for s in stats),
             "failures": sum(s.failures for s in stats),
             "fallbacks": sum(s.fallbacks for s in stats),
+            "evasions": sum(s.evasions for s in stats),
             "stability_relaxed": sum(s.stability_relaxed for s in stats),
             **solve_time_stats(solve_ms),
         },

@@ -180,6 +180,9 @@ class Simulation:
             problems=(
                 NdmpcProblem(dataclasses.replace(mpc, stability="off")),
                 NdmpcProblem(mpc) if mpc.stability != "off" else None,
+                None
+                if mpc.can_stop
+                else NdmpcProblem(dataclasses.replace(mpc, stability="off"), evasive=True),
             ),
             escape_clear_distance=sc.escape.clear_distance,
             escape_speed=sc.escape.speed,

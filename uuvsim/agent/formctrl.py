@@ -5,7 +5,13 @@ the leader's predicted controls (from LANCOM, one sample old; for the main leade
 from the mission), the positions of the neighbours, the own previous plan. Outputs: the control
 u_k to apply and the plan to broadcast to the followers.
 
-A solve can fail (IPOPT gives up, or the collision constraint cannot be met). The agent then
+A vehicle that cannot stop (a glider) cannot always meet the collision constraint (22): with a
+neighbour ahead inside the safety distance every admissible move comes closer. It then solves the
+evasive problem instead (:class:`controllers.ndmpc.NdmpcProblem` with ``evasive=True``): the least
+approach the bounds allow on the first move, and the collision distance kept, hard, from every
+neighbour with a known plan over the horizon. Evasions are counted.
+
+A solve can fail (IPOPT gives up, or no plan meets the collision constraints). The agent then
 applies the next control of its previous plan, shifted by one sample: that plan met every bound and
 increment bound when it was computed, so the fallback stays within them. With no previous plan it
 brakes at the increment bounds. Failures and fallbacks are counted.
@@ -35,6 +41,7 @@ class FormctrlStats:
     failures: int = 0
     fallbacks: int = 0
     stability_relaxed: int = 0
+    evasions: int = 0  #: samples (22) could not hold, solved with the evasive problem
     solve_ms: list[float] = field(default_factory=list)
 
 
@@ -51,6 +58,8 @@ class FormationController:
         The problem without the stability constraint (built here if not given).
     constrained : NdmpcProblem, optional
         The problem with it, for ``"hard"`` and ``"soft"`` (built here if not given).
+    evasive : NdmpcProblem, optional
+        The evasive problem, for a vehicle that cannot stop (built here if not given).
     """
 
     def __init__(
@@ -58,6 +67,7 @@ class FormationController:
         settings: NdmpcSettings,
         relaxed: NdmpcProblem | None = None,
         constrained: NdmpcProblem | None = None,
+        evasive: NdmpcProblem | None = None,
     ):
         self.settings = settings
         self.mode = settings.stability
@@ -65,6 +75,11 @@ class FormationController:
         self.constrained = None
         if self.mode != "off":
             self.constrained = constrained or NdmpcProblem(settings)
+        self.evasive = None
+        if not settings.can_stop:
+            self.evasive = evasive or NdmpcProblem(
+                dataclasses.replace(settings, stability="off"), evasive=True
+            )
         self.p = settings.horizon
         self.stats = FormctrlStats()
         self.plan: np.ndarray | None = None  # last plan, for k-1 ... k+p-2 at the next sample
@@ -117,6 +132,8 @@ class FormationController:
         self._context = context
         sol = self._solve(d, d_ref, leader_plan, r_k, neighbours, neighbour_plans, neighbour_trust)
         self.stats.solves += 1
+        if self.evasive is not None and sol.status.startswith("infeasible"):
+            sol = self._evade(d, d_ref, leader_plan, neighbours, neighbour_plans, neighbour_trust)
         if sol.success and np.all(np.isfinite(sol.plan)):
             self.plan, self._prediction, self._stable_ok = sol.plan, sol.prediction, True
             return sol.plan[0].copy(), sol.plan.copy()
@@ -130,16 +147,20 @@ class FormationController:
         self._prediction = None
         return self.plan[0].copy(), self.plan.copy()
 
-    def _solve(
-        self, d, d_ref, leader_plan, r_k, neighbours, neighbour_plans, neighbour_trust
-    ) -> NdmpcSolution:
-        kwargs = dict(
+    def _known(self, neighbours, neighbour_plans, neighbour_trust) -> dict:
+        """What every solve of this sample is given besides the displacements."""
+        return dict(
             prev_plan=self.plan,
             u_last=self.u_last,
             neighbours=neighbours,
             neighbour_plans=neighbour_plans,
             neighbour_trust=neighbour_trust,
         )
+
+    def _solve(
+        self, d, d_ref, leader_plan, r_k, neighbours, neighbour_plans, neighbour_trust
+    ) -> NdmpcSolution:
+        kwargs = self._known(neighbours, neighbour_plans, neighbour_trust)
         if self.mode == "soft" and r_k != NO_STABILITY_BOUND:
             sol = self._warm_solve(self.constrained, d, d_ref, leader_plan, r_k=r_k, **kwargs)
             if sol.stability_violation > STABILITY_SLACK_TOL:
@@ -172,6 +193,25 @@ class FormationController:
         self.stats.solve_ms.append(elapsed)
         return sol
 
+    def _evade(self, d, d_ref, leader_plan, neighbours, neighbour_plans, neighbour_trust):
+        """Solve the evasive problem, for a sample where (22) cannot hold.
+
+        From the shifted plan first; if that fails, from plans that turn away to either side
+        (with a neighbour dead ahead, a straight start is a saddle the solver does not leave).
+        """
+        self.stats.evasions += 1
+        kwargs = self._known(neighbours, neighbour_plans, neighbour_trust)
+        sol = self.evasive.solve(d, d_ref, leader_plan, **kwargs)
+        elapsed = sol.solve_ms
+        for side in (-1.0, 1.0):
+            if sol.success:
+                break
+            guess = self._turning_guess(side)
+            sol = self.evasive.solve(d, d_ref, leader_plan, warm_start=guess, **kwargs)
+            elapsed += sol.solve_ms
+        self.stats.solve_ms[-1] += elapsed
+        return sol
+
     def _warm_solve(self, problem: NdmpcProblem, *args, **kwargs) -> NdmpcSolution:
         """Solve from the shifted plan and this problem's multipliers of the last sample."""
         sol = problem.solve(*args, multipliers=self._duals.get(id(problem)), **kwargs)
@@ -190,21 +230,28 @@ class FormationController:
         Two vehicles that block each other are a local minimum of the non-convex collision
         constraints that a warm start from the (stopped) previous plan does not leave.
         """
-        s, p = self.settings, self.p
         elapsed = 0.0
         for side in (-1.0, 1.0):
-            # turn as hard as the bounds allow for two samples, then go
-            guess = np.tile([0.5 * (s.v_min + s.v_max), 0.0, 0.0], (p, 1))
-            w = self.u_last[2]
-            for h in range(min(2, p)):
-                w = np.clip(w + side * s.dw_max, -s.w_max, s.w_max)
-                guess[h] = [s.v_min, 0.0, w]
+            guess = self._turning_guess(side)
             other = self.relaxed.solve(d, d_ref, leader_plan, warm_start=guess, **kwargs)
             elapsed += other.solve_ms
             # a clear improvement only: near-equal local minima must not flip on rounding
             if other.success and (not sol.success or other.cost < MULTISTART_GAIN * sol.cost):
                 sol = other
         return sol, elapsed
+
+    def _turning_guess(self, side: float) -> np.ndarray:
+        """A plan turning to ``side`` (+1 left) as hard as the bounds allow, then going on.
+
+        Two samples at the slowest speed, turning; then the middle speed, straight.
+        """
+        s, p = self.settings, self.p
+        guess = np.tile([0.5 * (s.v_min + s.v_max), 0.0, 0.0], (p, 1))
+        w = self.u_last[2]
+        for h in range(min(2, p)):
+            w = np.clip(w + side * s.dw_max, -s.w_max, s.w_max)
+            guess[h] = [s.v_min, 0.0, w]
+        return guess
 
     def _brake(self) -> np.ndarray:
         """Slow down and stop turning as fast as the increment bounds allow."""

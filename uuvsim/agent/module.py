@@ -105,7 +105,8 @@ class AgentConfig:
 
     mpc: NdmpcSettings
     lan_delay: int = 1
-    problems: tuple[NdmpcProblem, NdmpcProblem | None] | None = None
+    #: the relaxed, constrained and evasive ND-MPC problems, built once for the fleet
+    problems: tuple[NdmpcProblem, NdmpcProblem | None, NdmpcProblem | None] | None = None
     escape_clear_distance: float = 3.0
     escape_speed: float | None = None
     wan: object | None = None  # the surface radio link (WANCOM), if any

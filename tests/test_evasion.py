@@ -1,0 +1,105 @@
+"""A glider that cannot stop evades when (22) cannot hold (the evasive ND-MPC problem)."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from controllers.ndmpc import NdmpcProblem, NdmpcSettings
+from uuvsim.agent.formctrl import FormationController
+from uuvsim.kinematics import displacement, formation_step, unicycle_step
+from uuvsim.scenario import load_scenario, scenario_path
+
+# paper_sect5_mujoco.toml's ND-MPC: v_min = 0.1 (a glider cannot stop), d = 0.3, safety 0.92
+GLIDER = NdmpcSettings.from_scenario(load_scenario(scenario_path("paper_sect5_mujoco")).mpc)
+STILL = np.zeros((1, 5, 3))  # a stopped vehicle's predicted controls
+
+
+@pytest.fixture(scope="module")
+def problems():
+    off = dataclasses.replace(GLIDER, stability="off")
+    return NdmpcProblem(off), NdmpcProblem(off, evasive=True)
+
+
+def test_only_a_vehicle_that_cannot_stop_needs_to_evade():
+    assert not GLIDER.can_stop
+    assert dataclasses.replace(GLIDER, v_min=0.0).can_stop
+    with pytest.raises(ValueError, match="stability='off'"):
+        NdmpcProblem(GLIDER, evasive=True)
+
+
+@pytest.mark.parametrize("known", [0.0, 1.0])
+def test_the_evasive_plan_keeps_what_the_bounds_allow(problems, known):
+    normal, evasive = problems
+    # a stopped vehicle just off the bow at 0.7, inside the safety distance, slot beyond it
+    blocker = np.array([[0.7, 0.05, 0.0]])
+    args = (np.array([3.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.tile([0.2, 0, 0], (5, 1)))
+    kwargs = dict(
+        u_last=np.array([0.2, 0, 0]),
+        neighbours=blocker,
+        neighbour_plans=STILL,
+        neighbour_trust=np.array([known]),
+    )
+    assert normal.solve(*args, **kwargs).status.startswith("infeasible")
+    sol = evasive.solve(*args, **kwargs)
+    assert sol.success, sol.status
+    first = np.hypot(*(blocker[0, :2] - sol.plan[0, :2]))
+    if known:  # the blocker's plan is known: d, hard, along its path over the horizon
+        rel = blocker[0]
+        for u in sol.plan:
+            rel = formation_step(rel, u, np.zeros(3))
+            assert np.hypot(*rel[:2]) >= GLIDER.collision_distance - 1e-6
+    else:  # unknown: the first move comes no closer than the slowest speed must
+        assert sol.plan[0, 0] == pytest.approx(GLIDER.v_min, abs=1e-6)
+        assert first >= np.hypot(0.7 - GLIDER.v_min, 0.05) - 1e-6
+
+
+def test_dead_ahead_the_evasion_starts_from_a_turn():
+    # exactly dead ahead a straight start is a saddle of the clearance: the controller tries
+    # turning starts too
+    controller = FormationController(GLIDER)
+    controller.note_applied(np.array([0.2, 0, 0]))
+    u, plan = controller.step(
+        0,
+        np.array([3.0, 0.0, 0.0]),
+        np.array([1.0, 0.0, 0.0]),
+        np.tile([0.2, 0, 0], (5, 1)),
+        np.array([[0.7, 0.0, 0.0]]),
+        STILL,
+    )
+    assert controller.stats.evasions == 1 and controller.stats.failures == 0
+    assert abs(plan[0, 2]) > 0.1  # it turns away
+
+
+def fly_past_a_stopped_vehicle(controller: FormationController, samples: int = 40):
+    """A glider whose slot, 1 unit behind a leader at 0.2, runs through a stopped vehicle."""
+    p = GLIDER.horizon
+    glider, leader, blocker = np.array([-4.0, 0, 0]), np.zeros(3), np.array([-2.5, 0, 0])
+    lead_u, d_ref = np.array([0.2, 0, 0]), np.array([1.0, 0, 0])
+    closest, errors = np.inf, []
+    for _ in range(samples):
+        d = displacement(leader, glider)
+        around = np.array([displacement(blocker, glider), d])
+        plans = np.stack([np.zeros((p, 3)), np.tile(lead_u, (p, 1))])
+        u, _ = controller.step(0, d, d_ref, np.tile(lead_u, (p, 1)), around, plans)
+        controller.note_applied(u)
+        glider, leader = unicycle_step(glider, u), unicycle_step(leader, lead_u)
+        closest = min(closest, np.hypot(*(blocker[:2] - glider[:2])))
+        errors.append(np.hypot(*(displacement(leader, glider)[:2] - d_ref[:2])))
+    return closest, errors
+
+
+def test_a_glider_goes_round_a_stopped_vehicle_in_its_way():
+    controller = FormationController(GLIDER)
+    closest, errors = fly_past_a_stopped_vehicle(controller)
+    assert closest >= GLIDER.collision_distance - 1e-6
+    assert controller.stats.evasions > 0 and controller.stats.failures == 0
+    assert max(errors[-10:]) < 0.15  # and takes its slot behind it
+
+
+def test_without_evading_the_glider_flies_its_old_plan_into_it():
+    # why the evasive problem exists: (22) fails on the way, the fallback holds course
+    controller = FormationController(GLIDER)
+    controller.evasive = None
+    closest, _ = fly_past_a_stopped_vehicle(controller)
+    assert closest < GLIDER.collision_distance
