@@ -16,9 +16,11 @@ violation, so it holds whenever it can) or off.
 
 A vehicle that cannot stop (a glider: v_min > 0) cannot always meet (22): a neighbour ahead
 inside the safety distance comes closer whatever it does. The *evasive* variant of the problem
-(``evasive=True``) is for those samples: the first move keeps what clearance the best admissible
-move keeps, and every neighbour whose plan is known is kept at the collision distance, hard, along
-its predicted path over the whole horizon.
+(``evasive=True``) is for those samples. Its first move keeps from each neighbour, all along the
+move, what the best admissible move keeps (at most (22)'s distance; at most the collision
+distance d from a neighbour whose plan is known), and every neighbour whose plan is known is kept
+at d, hard, along its predicted path over the whole horizon. With no neighbour's plan trusted it
+has only the first-move constraints, which the best move meets: it is then always feasible.
 
 The problem is a CasADi ``nlpsol`` with every changing quantity a parameter, so each sample costs
 one call and no rebuild. ``settings.solver`` picks the backend: ``"ipopt"`` (IPOPT, the reference)
@@ -41,6 +43,9 @@ NO_NEIGHBOUR = 1.0e3  # formation units: where unused collision-constraint slots
 NO_STABILITY_BOUND = 1.0e9  # r_k when the stability constraint does not apply this sample
 CLEARANCE_PENALTY = 1.0e2  # weight of the later-step clearance slack (formation units squared)
 EVASIVE_GRID = 21  # first moves tried per admissible control range by the evasive problem
+#: Fractions of the first move at which the evasive problem checks the clearance: a move that
+#: ends clear may pass through a neighbour close ahead on its way.
+EVASIVE_ALONG = (0.25, 0.5, 0.75, 1.0)
 
 
 @dataclass(frozen=True)
@@ -252,9 +257,10 @@ class NdmpcProblem:
         safety = s.safety_distance
         shortfall = []  # per neighbour, the slack its later-step clearances need
         for j in range(m):
-            g.append(ca.sumsqr(NB[:2, j] - U[:2, 0]) - NBC[j])
-            lbg.append(0.0)
-            ubg.append(ca.inf)
+            for along in EVASIVE_ALONG if evasive else (1.0,):
+                g.append(ca.sumsqr(NB[:2, j] - along * U[:2, 0]) - NBC[j])
+                lbg.append(0.0)
+                ubg.append(ca.inf)
             dn = NB[:, j]
             if evasive:
                 for h in range(p):
@@ -484,9 +490,10 @@ class NdmpcProblem:
         """First-move clearances of the evasive problem, and why there are none.
 
         The admissible (v, s) box of the first move is searched on a grid for the move that
-        falls least short of (22)'s clearance from every neighbour; each neighbour is then held
-        to what that move keeps (at most (22)'s), so the first move is feasible. A neighbour
-        whose plan is known is held to d only: the problem keeps d from it over the horizon.
+        falls least short of (22)'s clearance from every neighbour, all along the move (at the
+        fractions ``EVASIVE_ALONG``); each neighbour is then held to what that move keeps (at
+        most (22)'s), so that move meets every first-move constraint. A neighbour whose plan
+        is known is held to at most d: the problem keeps d from it over the horizon instead.
         """
         s = self.settings
         lo = np.maximum(s.lower, u_last - s.max_increment)[:2]
@@ -499,7 +506,11 @@ class NdmpcProblem:
             indexing="ij",
         )
         moves = np.stack([surge.ravel(), sway.ravel()], axis=1)
-        kept = ((nb[None, :, :2] - moves[:, None, :]) ** 2).sum(axis=2)  # (moves, neighbours)
+        # (moves, neighbours): the smallest squared distance at the checked points of each move
+        kept = np.min(
+            [((nb[None, :, :2] - a * moves[:, None, :]) ** 2).sum(axis=2) for a in EVASIVE_ALONG],
+            axis=0,
+        )
         best = np.argmax((kept - clearance).min(axis=1))
         out = np.minimum(clearance, kept[best] * (1.0 - 1e-6) ** 2)
         known = (trust > 0) & (nb[:, 0] < NO_NEIGHBOUR)

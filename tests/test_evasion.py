@@ -71,6 +71,40 @@ def test_dead_ahead_the_evasion_starts_from_a_turn():
     assert abs(plan[0, 2]) > 0.1  # it turns away
 
 
+def test_the_first_move_does_not_pass_through_a_neighbour_close_ahead(problems):
+    # ending farther from it at full speed than at the slowest, the move would cross it
+    _, evasive = problems
+    close = np.array([[0.25, 0.05, 0.0]])
+    sol = evasive.solve(
+        np.array([3.0, 0.0, 0.0]),
+        np.array([1.0, 0.0, 0.0]),
+        np.tile([0.2, 0, 0], (5, 1)),
+        u_last=np.array([0.2, 0, 0]),
+        neighbours=close,
+        neighbour_trust=np.array([0.0]),
+    )
+    assert sol.success, sol.status
+    along = np.linspace(0.0, 1.0, 101)[:, None] * sol.plan[0, :2]
+    assert np.hypot(*(close[0, :2] - along).T).min() > 0.1
+
+
+def test_a_neighbour_with_a_known_plan_too_close_for_d_still_gets_the_least_approach():
+    # no move keeps d from it after the first move: the controller evades on the first move alone
+    controller = FormationController(GLIDER)
+    controller.note_applied(np.array([0.2, 0, 0]))
+    too_close = np.array([[0.33, 0.02, 0.0]])
+    u, _ = controller.step(
+        0,
+        np.array([3.0, 0.0, 0.0]),
+        np.array([1.0, 0.0, 0.0]),
+        np.tile([0.2, 0, 0], (5, 1)),
+        too_close,
+        STILL,
+    )
+    assert controller.stats.failures == 0 and controller.stats.evasions == 1
+    assert u[0] == pytest.approx(GLIDER.v_min, abs=1e-6)  # the slowest: the least approach
+
+
 def fly_past_a_stopped_vehicle(controller: FormationController, samples: int = 40):
     """A glider whose slot, 1 unit behind a leader at 0.2, runs through a stopped vehicle."""
     p = GLIDER.horizon
@@ -94,6 +128,7 @@ def test_a_glider_goes_round_a_stopped_vehicle_in_its_way():
     closest, errors = fly_past_a_stopped_vehicle(controller)
     assert closest >= GLIDER.collision_distance - 1e-6
     assert controller.stats.evasions > 0 and controller.stats.failures == 0
+    assert len(controller.stats.solve_ms) == controller.stats.solves  # one time per sample
     assert max(errors[-10:]) < 0.15  # and takes its slot behind it
 
 

@@ -69,6 +69,13 @@ def test_metrics_carry_the_realtime_factor(mission):
     assert m["mpc"]["solves"] > 0
 
 
+def test_a_glider_that_cannot_keep_22_evades_instead_of_failing(mission):
+    # the gliders cannot stop (v_min > 0): where (22) cannot hold they solve the evasive problem
+    result, m = mission
+    assert m["mpc"]["evasions"] == sum(a.formctrl.stats.evasions for a in result.agents) > 0
+    assert m["mpc"]["failures"] == 0
+
+
 def test_the_compiled_flight_flies_the_mission_as_the_tick_by_tick_loop_does(mission):
     # with a callback after every LOWCTRL tick (live rendering) the simulation flies tick by
     # tick; without, a sample in one compiled call: the same mission to the bit
@@ -81,3 +88,30 @@ def test_the_compiled_flight_flies_the_mission_as_the_tick_by_tick_loop_does(mis
     for name in ("q", "u", "depth", "meas_moved"):
         flown = getattr(compiled.record, name)[:samples]
         assert np.array_equal(getattr(result.record, name), flown, equal_nan=True), name
+
+
+def test_a_glider_floating_for_its_fix_broadcasts_that_it_does_not_move(monkeypatch):
+    # the main leader EMERGEs at k = 40 and floats at k = 47; its followers and any escaping
+    # glider plan round it with the plan it broadcasts, which must not have it flying on
+    import uuvsim.agent.module as module
+
+    sent = {}
+
+    class Recorded(module.Prediction):
+        def __init__(self, sender, k, plan, *rest):
+            super().__init__(sender, k, plan, *rest)
+            sent[(sender, k)] = np.array(plan)
+
+    monkeypatch.setattr(module, "Prediction", Recorded)
+    scenario = load_scenario(scenario_path("paper_sect5_mujoco_loc"), ["mission.samples=50"])
+    rec = Simulation(scenario).run().record
+    floating = [
+        k
+        for k in range(rec.samples)
+        if rec.depth[k, 0] < 0.5 and not np.any(rec.u[k, 0, :2]) and (1, k) in sent
+    ]
+    assert floating  # V1, the main leader, floated for its fix
+    for k in floating:
+        assert not np.any(sent[(1, k)][0, :2])  # and said so
+    # everywhere else the broadcast is the plan FORMCTRL made: it flies on after the float
+    assert any(np.any(plan[0, :2]) for (i, k), plan in sent.items() if i == 1 and k > 0)

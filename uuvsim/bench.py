@@ -37,6 +37,7 @@ class RecordedProblem:
 
     settings: NdmpcSettings
     arguments: dict
+    evasive: bool = False  #: posed to the evasive variant of the problem
 
 
 @dataclass
@@ -75,7 +76,7 @@ def recording_problems():
         for key in ("r_k",):
             if key in copied and copied[key] is not None:
                 copied[key] = float(copied[key])
-        problems.append(RecordedProblem(self.settings, copied))
+        problems.append(RecordedProblem(self.settings, copied, self.evasive))
         return original(self, d, d_ref, leader_plan, **kwargs)
 
     NdmpcProblem.solve = solve
@@ -131,11 +132,13 @@ def compare_solvers(
     """
     built: dict[tuple, NdmpcProblem] = {}
 
-    def problem(settings: NdmpcSettings, solver: str) -> NdmpcProblem:
-        key = (settings, solver)
+    def problem(settings: NdmpcSettings, solver: str, evasive: bool) -> NdmpcProblem:
+        key = (settings, solver, evasive)
         if key not in built:
             built[key] = NdmpcProblem(
-                dataclasses.replace(settings, solver=solver), ipopt_options=EXACT_BOUNDS
+                dataclasses.replace(settings, solver=solver),
+                ipopt_options=EXACT_BOUNDS,
+                evasive=evasive,
             )
         return built[key]
 
@@ -143,7 +146,7 @@ def compare_solvers(
     results = {fast: [], baseline: []}
     for rec in problems:
         for solver in (fast, baseline):
-            mpc = problem(rec.settings, solver)
+            mpc = problem(rec.settings, solver, rec.evasive)
             best = np.inf
             for _ in range(max(repeats, 1)):
                 t0 = time.perf_counter()

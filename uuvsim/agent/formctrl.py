@@ -6,10 +6,11 @@ from the mission), the positions of the neighbours, the own previous plan. Outpu
 u_k to apply and the plan to broadcast to the followers.
 
 A vehicle that cannot stop (a glider) cannot always meet the collision constraint (22): with a
-neighbour ahead inside the safety distance every admissible move comes closer. It then solves the
-evasive problem instead (:class:`controllers.ndmpc.NdmpcProblem` with ``evasive=True``): the least
-approach the bounds allow on the first move, and the collision distance kept, hard, from every
-neighbour with a known plan over the horizon. Evasions are counted.
+neighbour ahead inside the safety distance every admissible move comes closer. When its solve
+fails it solves the evasive problem instead (:class:`controllers.ndmpc.NdmpcProblem` with
+``evasive=True``): the least approach the bounds allow on the first move, and the collision
+distance kept, hard, from every neighbour with a known plan over the horizon; if no such plan
+exists, the least approach on the first move alone, which always has one. Evasions are counted.
 
 A solve can fail (IPOPT gives up, or no plan meets the collision constraints). The agent then
 applies the next control of its previous plan, shifted by one sample: that plan met every bound and
@@ -132,7 +133,7 @@ class FormationController:
         self._context = context
         sol = self._solve(d, d_ref, leader_plan, r_k, neighbours, neighbour_plans, neighbour_trust)
         self.stats.solves += 1
-        if self.evasive is not None and sol.status.startswith("infeasible"):
+        if self.evasive is not None and not sol.success:
             sol = self._evade(d, d_ref, leader_plan, neighbours, neighbour_plans, neighbour_trust)
         if sol.success and np.all(np.isfinite(sol.plan)):
             self.plan, self._prediction, self._stable_ok = sol.plan, sol.prediction, True
@@ -194,20 +195,26 @@ class FormationController:
         return sol
 
     def _evade(self, d, d_ref, leader_plan, neighbours, neighbour_plans, neighbour_trust):
-        """Solve the evasive problem, for a sample where (22) cannot hold.
+        """Solve the evasive problem, for a sample where the ND-MPC found no plan.
 
         From the shifted plan first; if that fails, from plans that turn away to either side
-        (with a neighbour dead ahead, a straight start is a saddle the solver does not leave).
+        (with a neighbour dead ahead, a straight start is a saddle the solver does not leave);
+        if that fails too (a neighbour with a known plan too close to keep d from), with no
+        neighbour's plan trusted: the least approach on the first move alone.
         """
-        self.stats.evasions += 1
         kwargs = self._known(neighbours, neighbour_plans, neighbour_trust)
         sol = self.evasive.solve(d, d_ref, leader_plan, **kwargs)
+        if sol.status.startswith("infeasible"):  # from the bounds: no first move to look for
+            return sol
+        self.stats.evasions += 1
         elapsed = sol.solve_ms
-        for side in (-1.0, 1.0):
+        starts = [dict(warm_start=self._turning_guess(side)) for side in (-1.0, 1.0)]
+        untrusted = np.zeros(len(neighbours)) if neighbours is not None else None
+        starts.append(dict(warm_start=self._turning_guess(1.0), neighbour_trust=untrusted))
+        for start in starts:
             if sol.success:
                 break
-            guess = self._turning_guess(side)
-            sol = self.evasive.solve(d, d_ref, leader_plan, warm_start=guess, **kwargs)
+            sol = self.evasive.solve(d, d_ref, leader_plan, **{**kwargs, **start})
             elapsed += sol.solve_ms
         self.stats.solve_ms[-1] += elapsed
         return sol

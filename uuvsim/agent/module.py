@@ -99,6 +99,18 @@ class AgentOutput:
     navigation: np.ndarray | None = None  #: the fleet's poses as this agent sees them
 
 
+def broadcast_plan(plan: np.ndarray, applied: np.ndarray, depth_target: float) -> np.ndarray:
+    """The predicted controls an agent broadcasts: its plan, unless it floats at the surface.
+
+    A glider floating at the surface for its fix (SURFACE asks for depth 0 and LOWCTRL applies
+    no movement) does not move this sample, whatever FORMCTRL planned; the others plan round it
+    with its broadcast (the collision constraints, ESCAPE), so its first control is the
+    applied one.
+    """
+    floating = depth_target <= 0.0 and not np.any(applied[:2]) and np.any(plan[0, :2])
+    return np.vstack([applied, plan[1:]]) if floating else plan
+
+
 @dataclass
 class AgentConfig:
     """Settings shared by every agent of a scenario."""
@@ -221,9 +233,11 @@ class Agent:
                 AgentStatus.COMMUNICATION_FAULT if not self.modem_ok else AgentStatus.NORMAL
             )
             setpoint, plan = self._formctrl(k, nav)
-            messages.append(Prediction(self.index, k, plan, self.knowledge.heard_vector()))
         applied = self.lowctrl.set_setpoint(setpoint, depth_target, emergency)
         self.formctrl.note_applied(applied)
+        if self.status in (AgentStatus.NORMAL, AgentStatus.COMMUNICATION_FAULT):
+            plan = broadcast_plan(plan, applied, depth_target)
+            messages.append(Prediction(self.index, k, plan, self.knowledge.heard_vector()))
         if self.status == AgentStatus.ESCAPING:
             # the move it really makes (a glider's emergency ascent does not steer), sent after
             # LOWCTRL has said what that is
