@@ -42,6 +42,7 @@ from controllers.compiled_sqp import CompiledSqp, bind_buffers
 NO_NEIGHBOUR = 1.0e3  # formation units: where unused collision-constraint slots are parked
 NO_STABILITY_BOUND = 1.0e9  # r_k when the stability constraint does not apply this sample
 CLEARANCE_PENALTY = 1.0e2  # weight of the later-step clearance slack (formation units squared)
+OUT_OF_RANGE = "the last control is farther from the bounds than one increment"
 EVASIVE_GRID = 21  # first moves tried per admissible control range by the evasive problem
 #: Fractions of the first move at which the evasive problem checks the clearance: a move that
 #: ends clear may pass through a neighbour close ahead on its way.
@@ -474,11 +475,9 @@ class NdmpcProblem:
         safety, shrink = s.safety_distance**2, (1.0 - 1e-9) ** 2
         # on Python floats: a handful of neighbours, every solve of every agent
         clearance = [min(safety, (x * x + y * y) * shrink) for x, y in nb[:, :2].tolist()]
-        lo = np.maximum(s.lower, u_last - s.max_increment).tolist()
-        hi = np.minimum(s.upper, u_last + s.max_increment).tolist()
+        lo, hi = self._first_move_range(u_last)
         if any(a > b for a, b in zip(lo, hi, strict=True)):
-            why = "the last control is farther from the bounds than one increment"
-            return np.array(clearance), why
+            return np.array(clearance), OUT_OF_RANGE
         for (x, y), keep in zip(nb[:, :2].tolist(), clearance, strict=True):
             fx = lo[0] if abs(x - lo[0]) >= abs(x - hi[0]) else hi[0]
             fy = lo[1] if abs(y - lo[1]) >= abs(y - hi[1]) else hi[1]
@@ -486,8 +485,15 @@ class NdmpcProblem:
                 return np.array(clearance), "no admissible first move keeps (22) for a neighbour"
         return np.array(clearance), ""
 
-    def _evasive_clearance(self, nb, trust, clearance, u_last):
-        """First-move clearances of the evasive problem, and why there are none.
+    def _first_move_range(self, u_last: np.ndarray) -> tuple[list[float], list[float]]:
+        """The admissible (v, s, w) of the first move: the bounds, within one increment."""
+        s = self.settings
+        lo = np.maximum(s.lower, u_last - s.max_increment).tolist()
+        hi = np.minimum(s.upper, u_last + s.max_increment).tolist()
+        return lo, hi
+
+    def _evasive_clearance(self, nb, trust, clearance, u_last) -> np.ndarray:
+        """First-move clearances of the evasive problem (the range must not be empty).
 
         The admissible (v, s) box of the first move is searched on a grid for the move that
         falls least short of (22)'s clearance from every neighbour, all along the move (at the
@@ -496,10 +502,7 @@ class NdmpcProblem:
         is known is held to at most d: the problem keeps d from it over the horizon instead.
         """
         s = self.settings
-        lo = np.maximum(s.lower, u_last - s.max_increment)[:2]
-        hi = np.minimum(s.upper, u_last + s.max_increment)[:2]
-        if np.any(lo > hi):
-            return clearance, "the last control is farther from the bounds than one increment"
+        lo, hi = self._first_move_range(u_last)
         surge, sway = np.meshgrid(
             np.linspace(lo[0], hi[0], EVASIVE_GRID),
             np.linspace(lo[1], hi[1], EVASIVE_GRID if hi[1] > lo[1] else 1),
@@ -515,7 +518,7 @@ class NdmpcProblem:
         out = np.minimum(clearance, kept[best] * (1.0 - 1e-6) ** 2)
         known = (trust > 0) & (nb[:, 0] < NO_NEIGHBOUR)
         out[known] = np.minimum(out[known], s.collision_distance**2)
-        return out, ""
+        return out
 
     def solve(
         self,
@@ -579,8 +582,8 @@ class NdmpcProblem:
             trust[: len(order)] = np.asarray(given, float)[order]
         t0 = time.perf_counter()
         first_move, infeasible = self._first_move_clearance(nb, u_last)
-        if self.evasive:
-            first_move, infeasible = self._evasive_clearance(nb, trust, first_move, u_last)
+        if self.evasive and infeasible != OUT_OF_RANGE:
+            first_move, infeasible = self._evasive_clearance(nb, trust, first_move, u_last), ""
         params = np.concatenate(
             [
                 d,

@@ -119,6 +119,16 @@ def test_set_setpoint_returns_what_the_glider_flies():
     assert s == 0 and w == pytest.approx(np.pi / 2)
 
 
+def _glider_flown(depth, samples, setpoint, seabed_depth=200, **ctrl_kwargs):
+    """A glider started at ``depth`` m and flown ``samples`` 30 s samples at ``setpoint``."""
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, depth)], timestep=DT, seabed_depth=seabed_depth)
+    ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0), **ctrl_kwargs)
+    for _ in range(samples):
+        ctrl.set_setpoint(setpoint)
+        _fly(plant, ctrl, 30.0)
+    return plant, ctrl
+
+
 def _applied_and_flown(plant, ctrl, setpoint, **kwargs):
     """Set ``setpoint``, fly one 30 s sample; return the applied and the water track flown."""
     applied = ctrl.set_setpoint(setpoint, **kwargs)
@@ -130,12 +140,8 @@ def _applied_and_flown(plant, ctrl, setpoint, **kwargs):
 def test_a_frozen_glider_reports_the_movement_it_glides_on():
     # frozen in a fast turning dive, the glider does not stop: what LOWCTRL reports as applied
     # is what it flies over the next sample (zero would miss it by 13 m)
-    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 20.0)], timestep=DT, seabed_depth=400)
-    units = FormationUnits(30.0, 30.0)
-    ctrl = GliderLowLevelController(plant, 0, units, depth_band=(10.0, 300.0))
-    for _ in range(3):
-        ctrl.set_setpoint([0.44, 0.0, 0.15])
-        _fly(plant, ctrl, 30.0)
+    plant, ctrl = _glider_flown(20.0, 3, [0.44, 0.0, 0.15], 400, depth_band=(10.0, 300.0))
+    units = ctrl.units
     ctrl.fault = LowLevelFault(recoverable=True)
     plant.set_actuator_freeze(0, True)
     for _ in range(3):
@@ -367,12 +373,8 @@ def test_same_inputs_same_flight():
 def test_the_applied_movement_is_the_one_flown():
     # a speed step: the predicted movement is what the glider flies over the sample, to well
     # within what the commanded one misses
-    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 20.0)], timestep=DT, seabed_depth=200)
-    units = FormationUnits(30.0, 30.0)
-    ctrl = GliderLowLevelController(plant, 0, units)
-    for _ in range(8):
-        ctrl.set_setpoint([0.15, 0.0, 0.0])
-        _fly(plant, ctrl, 30.0)
+    plant, ctrl = _glider_flown(20.0, 8, [0.15, 0.0, 0.0])
+    units = ctrl.units
     applied, track = _applied_and_flown(plant, ctrl, [0.4, 0.0, 0.0])
     applied, flown = applied[0], track[0] / units.length_m
     assert abs(applied - flown) < 0.3 * abs(0.4 - flown)
@@ -381,12 +383,8 @@ def test_the_applied_movement_is_the_one_flown():
 def test_the_applied_movement_of_a_surfacing_is_the_one_flown():
     # a surfacing climbs to the surface, stops and floats; its dive back starts from rest: each
     # sample's prediction is what the glider flies
-    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 12.0)], timestep=DT, seabed_depth=200)
-    units = FormationUnits(30.0, 30.0)
-    ctrl = GliderLowLevelController(plant, 0, units, depth_band=(10.0, 30.0))
-    for _ in range(4):
-        ctrl.set_setpoint([0.2, 0.0, 0.0])
-        _fly(plant, ctrl, 30.0)
+    plant, ctrl = _glider_flown(12.0, 4, [0.2, 0.0, 0.0], depth_band=(10.0, 30.0))
+    units = ctrl.units
     targets = [0.0] * 5 + [20.0]
     for target in targets:
         applied, track = _applied_and_flown(plant, ctrl, [0.1, 0.0, 0.0], depth_target_m=target)

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import dataclasses
 import logging
 import signal
 import threading
@@ -20,8 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.ndmpc import NdmpcProblem
 from uuvsim.acoustic import AcousticChannel, AcousticModem, IdealChannel
+from uuvsim.agent.formctrl import ndmpc_problems
 from uuvsim.agent.loc import Localization, aekf_settings
 from uuvsim.agent.lowctrl import KinematicLowLevelController
 from uuvsim.agent.module import Agent, AgentConfig, AgentStatus, DropEvent, FtcEvent, Sensed
@@ -176,14 +175,7 @@ class Simulation:
         config = AgentConfig(
             mpc=mpc,
             lan_delay=sc.lan.delay_samples if sc.lan.kind == "ideal" else 1,
-            # built once and shared: a problem holds no agent state
-            problems=(
-                NdmpcProblem(dataclasses.replace(mpc, stability="off")),
-                NdmpcProblem(mpc) if mpc.stability != "off" else None,
-                None
-                if mpc.can_stop
-                else NdmpcProblem(dataclasses.replace(mpc, stability="off"), evasive=True),
-            ),
+            problems=ndmpc_problems(mpc),  # built once and shared: a problem holds no state
             escape_clear_distance=sc.escape.clear_distance,
             escape_speed=sc.escape.speed,
             wan=self.wan,

@@ -46,6 +46,23 @@ class FormctrlStats:
     solve_ms: list[float] = field(default_factory=list)
 
 
+def ndmpc_problems(settings: NdmpcSettings) -> tuple:
+    """The ND-MPC problems FORMCTRL solves, built once and shared by a fleet (they hold no state).
+
+    Returns
+    -------
+    relaxed, constrained, evasive : NdmpcProblem, NdmpcProblem or None, NdmpcProblem or None
+        Without the stability constraint (20); with it (None when ``settings.stability`` is
+        "off"); the evasive problem (None for a vehicle that can stop).
+    """
+    off = dataclasses.replace(settings, stability="off")
+    return (
+        NdmpcProblem(off),
+        NdmpcProblem(settings) if settings.stability != "off" else None,
+        None if settings.can_stop else NdmpcProblem(off, evasive=True),
+    )
+
+
 class FormationController:
     """FORMCTRL of one agent: the ND-MPC with its memory and its fallback.
 
@@ -55,32 +72,18 @@ class FormationController:
         The ND-MPC settings; ``settings.stability`` chooses how (20) is treated:
         ``"hard"`` enforces it whenever it can be met and otherwise solves without it (counted as
         ``stability_relaxed``), ``"soft"`` penalises its violation, ``"off"`` leaves it out.
-    relaxed : NdmpcProblem, optional
-        The problem without the stability constraint (built here if not given).
-    constrained : NdmpcProblem, optional
-        The problem with it, for ``"hard"`` and ``"soft"`` (built here if not given).
-    evasive : NdmpcProblem, optional
-        The evasive problem, for a vehicle that cannot stop (built here if not given).
+    problems : tuple, optional
+        The problems of :func:`ndmpc_problems` for ``settings`` (built here if not given).
     """
 
     def __init__(
         self,
         settings: NdmpcSettings,
-        relaxed: NdmpcProblem | None = None,
-        constrained: NdmpcProblem | None = None,
-        evasive: NdmpcProblem | None = None,
+        problems: tuple[NdmpcProblem, NdmpcProblem | None, NdmpcProblem | None] | None = None,
     ):
         self.settings = settings
         self.mode = settings.stability
-        self.relaxed = relaxed or NdmpcProblem(dataclasses.replace(settings, stability="off"))
-        self.constrained = None
-        if self.mode != "off":
-            self.constrained = constrained or NdmpcProblem(settings)
-        self.evasive = None
-        if not settings.can_stop:
-            self.evasive = evasive or NdmpcProblem(
-                dataclasses.replace(settings, stability="off"), evasive=True
-            )
+        self.relaxed, self.constrained, self.evasive = problems or ndmpc_problems(settings)
         self.p = settings.horizon
         self.stats = FormctrlStats()
         self.plan: np.ndarray | None = None  # last plan, for k-1 ... k+p-2 at the next sample
@@ -208,12 +211,11 @@ class FormationController:
             return sol
         self.stats.evasions += 1
         elapsed = sol.solve_ms
-        starts = [dict(warm_start=self._turning_guess(side)) for side in (-1.0, 1.0)]
-        untrusted = np.zeros(len(neighbours)) if neighbours is not None else None
-        starts.append(dict(warm_start=self._turning_guess(1.0), neighbour_trust=untrusted))
-        for start in starts:
+        untrusted = None if neighbours is None else np.zeros(len(neighbours))
+        for side, trust in ((-1.0, neighbour_trust), (1.0, neighbour_trust), (1.0, untrusted)):
             if sol.success:
                 break
+            start = {"warm_start": self._turning_guess(side), "neighbour_trust": trust}
             sol = self.evasive.solve(d, d_ref, leader_plan, **{**kwargs, **start})
             elapsed += sol.solve_ms
         self.stats.solve_ms[-1] += elapsed

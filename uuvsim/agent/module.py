@@ -117,7 +117,7 @@ class AgentConfig:
 
     mpc: NdmpcSettings
     lan_delay: int = 1
-    #: the relaxed, constrained and evasive ND-MPC problems, built once for the fleet
+    #: the ND-MPC problems, built once for the fleet (:func:`uuvsim.agent.formctrl.ndmpc_problems`)
     problems: tuple[NdmpcProblem, NdmpcProblem | None, NdmpcProblem | None] | None = None
     escape_clear_distance: float = 3.0
     escape_speed: float | None = None
@@ -170,7 +170,7 @@ class Agent:
         self.v0 = copy.deepcopy(virtual_leader)
         self.config = config
         self.p = config.mpc.horizon
-        self.formctrl = FormationController(config.mpc, *(config.problems or ()))
+        self.formctrl = FormationController(config.mpc, config.problems)
         self.lowctrl = lowctrl
         self.escape = EscapeManoeuvre(config.mpc, config.escape_clear_distance, config.escape_speed)
         self.loc = localization
