@@ -50,6 +50,8 @@ FORMAT_VERSION = 2
 ACCEPT_PRIMAL = 1e-7
 ACCEPT_DUAL = 1e-6
 ACCEPT_COMPLEMENTARITY = 1e-6
+#: The dual tolerances grow with the largest multiplier beyond 1 / DUAL_SCALE.
+DUAL_SCALE = 1e-2
 _BIG = 1e20  # stands in for an infinite bound in the complementarity check
 
 
@@ -225,7 +227,15 @@ class CompiledSqp:
         failed = self._sqp_buffer.ret() != 0
         self._check_eval()
         pr, du, co = (float(v[0]) for v in self._check_out[2:5])
-        optimal = pr <= ACCEPT_PRIMAL and du <= ACCEPT_DUAL and co <= ACCEPT_COMPLEMENTARITY
+        # stationarity and complementarity to the precision the multipliers allow: an exact
+        # penalty's slack carries a multiplier as large as its weight
+        scale = max(1.0, DUAL_SCALE * float(np.max(np.abs(self._res["lam_g"]), initial=0.0)))
+        scale = max(scale, DUAL_SCALE * float(np.max(np.abs(self._res["lam_x"]), initial=0.0)))
+        optimal = (
+            pr <= ACCEPT_PRIMAL
+            and du <= ACCEPT_DUAL * scale
+            and co <= ACCEPT_COMPLEMENTARITY * scale
+        )
         return optimal and not failed, failed, (pr, du, co)
 
     def solve(

@@ -9,18 +9,35 @@ predicted controls (received over the LAN one sample late), and minimises
 
 with <e>² = rho_x e_x² + rho_y e_y² + rho_theta sin²(e_theta / 2)                (18)
 
-subject to the bounds (1a) and increment bounds (1b), the collision constraint (22) on the first
-move against the nearest vehicles, and the stability constraint (20)-(21) on the last control of
-the shifted previous plan. The stability constraint can be hard, soft (an exact L1 penalty on its
-violation, so it holds whenever it can) or off.
+subject to the bounds (1a) and increment bounds (1b), a collision constraint on the first move
+against the nearest vehicles, and the stability constraint (20)-(21) on the last control of the
+shifted previous plan (hard, soft as an exact L1 penalty, or off).
 
-A vehicle that cannot stop (a glider: v_min > 0) cannot always meet (22): a neighbour ahead
-inside the safety distance comes closer whatever it does. The *evasive* variant of the problem
-(``evasive=True``) is for those samples. Its first move keeps from each neighbour, all along the
-move, what the best admissible move keeps (at most (22)'s distance; at most the collision
-distance d from a neighbour whose plan is known), and every neighbour whose plan is known is kept
-at d, hard, along its predicted path over the whole horizon. With no neighbour's plan trusted it
-has only the first-move constraints, which the best move meets: it is then always feasible.
+**Collision.** ``settings.collision`` chooses the first move's constraint:
+
+- ``"paper"``: (22) as printed. The first move keeps d + √2·max speed from where each neighbour
+  is now: the neighbour is assumed still and the margin covers any move it makes.
+- ``"reachable"`` (default): the first move keeps d + ``collision_margin`` from every position
+  the neighbour can reach in its own move, all along both moves. A neighbour's move runs along
+  its heading (eq. 2) at a speed within its increment bound of the last control it applied
+  (from its broadcast plan) or, if it may stop, as low as zero; that set is sampled and the
+  distance inflated by the samples' spacing, so it holds between them too. (22)'s disk of
+  radius √2·v̄ is the same set when nothing is known of the neighbour: it is safe for the same
+  reason and lets a follower sit a spacing of d + v̄ behind its leader instead of
+  d + √2·v̄ + its leader's move.
+
+Either way, a neighbour already closer may not come closer on the first move. Beyond the first
+move, neighbours whose plans are fresh are predicted with them and the same distance is kept
+softly (an exact L1 penalty), so that a plan steers round a vehicle in time instead of running
+into the first-move constraint again at every sample.
+
+A vehicle that cannot stop (a glider: v_min > 0) cannot always keep the first-move constraint:
+a neighbour ahead comes closer whatever it does. The *evasive* variant (``evasive=True``) is for
+those samples. Its first move keeps from each neighbour, all along the move, what the best
+admissible move keeps (at most the constraint's distance; at most d + margin from a neighbour
+whose plan is known), and every neighbour whose plan is known is kept at that distance, hard,
+along its predicted path over the whole horizon. With no neighbour's plan trusted it has only
+the first-move constraints, which the best move meets: it is then always feasible.
 
 The problem is a CasADi ``nlpsol`` with every changing quantity a parameter, so each sample costs
 one call and no rebuild. ``settings.solver`` picks the backend: ``"ipopt"`` (IPOPT, the reference)
@@ -33,6 +50,8 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from functools import cached_property
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -41,12 +60,33 @@ from controllers.compiled_sqp import CompiledSqp, bind_buffers
 
 NO_NEIGHBOUR = 1.0e3  # formation units: where unused collision-constraint slots are parked
 NO_STABILITY_BOUND = 1.0e9  # r_k when the stability constraint does not apply this sample
-CLEARANCE_PENALTY = 1.0e2  # weight of the later-step clearance slack (formation units squared)
 OUT_OF_RANGE = "the last control is farther from the bounds than one increment"
 EVASIVE_GRID = 21  # first moves tried per admissible control range by the evasive problem
 #: Fractions of the first move at which the evasive problem checks the clearance: a move that
 #: ends clear may pass through a neighbour close ahead on its way.
 EVASIVE_ALONG = (0.25, 0.5, 0.75, 1.0)
+#: The same for the "reachable" constraint of the ordinary problem.
+REACHABLE_ALONG = (1.0 / 3.0, 2.0 / 3.0, 1.0)
+REACH_SAMPLES = 3  # speeds sampled over the range a neighbour's next move can take
+#: A neighbour already closer may come this fraction closer on the first move ("reachable"),
+#: down to CREEP_FLOOR times the collision distance: a vehicle that can stop then keeps a first
+#: move of some length, not a single point, which the solvers do not find reliably.
+CREEP = 1e-3
+CREEP_FLOOR = 1.01
+#: With "reachable" the plans keep this times the collision distance (plus the margin): a
+#: plan that keeps d exactly ends a hair inside it once rounded.
+KEEP_FACTOR = 1.02
+COMFORT = 2.0  #: the plans beyond the first move keep this times the keep distance, lightly
+COMFORT_PENALTY = 1.0e2  #: the weight of that (formation units squared)
+COLLISIONS = ("reachable", "paper")
+MERIT_VIOLATION = 1.0e4  #: weight of a start's constraint violations in its merit
+EVASIVE_PENALTY = 1.0e4  #: weight of the evasive problem's clearance beyond the first move
+
+
+def _frozen(values) -> np.ndarray:
+    out = np.array(values, dtype=float)
+    out.flags.writeable = False
+    return out
 
 
 @dataclass(frozen=True)
@@ -77,6 +117,14 @@ class NdmpcSettings:
     neighbours: int = 4
     max_iter: int = 100
     solver: str = "ipopt"  #: "ipopt", or "sqp" (fast SQP, see controllers/compiled_sqp.py)
+    collision: str = "reachable"  #: the first move's constraint: "reachable" or "paper" (22)
+    #: distance the plans keep beyond the collision distance ("reachable" only), for the plant's
+    #: and the navigation's departure from eq. (2) over a sample
+    collision_margin: float = 0.0
+    #: weight of the later-step clearance's exact L1 penalty (formation units squared); None:
+    #: 1e4 with "reachable", where a plan must not run through what its next first move will
+    #: have to keep clear of, 1e2 with "paper"
+    clearance_penalty: float | None = None
 
     @classmethod
     def from_scenario(cls, mpc) -> NdmpcSettings:
@@ -84,31 +132,108 @@ class NdmpcSettings:
         fields = cls.__dataclass_fields__
         return cls(**{k: getattr(mpc, k) for k in fields})
 
-    @property
+    @cached_property
     def lower(self) -> np.ndarray:
-        """Lower bounds of (v, s, w)."""
-        return np.array([self.v_min, self.s_min, -self.w_max])
+        """Lower bounds of (v, s, w) (read-only)."""
+        return _frozen([self.v_min, self.s_min, -self.w_max])
 
-    @property
+    @cached_property
     def upper(self) -> np.ndarray:
-        """Upper bounds of (v, s, w)."""
-        return np.array([self.v_max, self.s_max, self.w_max])
+        """Upper bounds of (v, s, w) (read-only)."""
+        return _frozen([self.v_max, self.s_max, self.w_max])
 
-    @property
+    @cached_property
     def max_increment(self) -> np.ndarray:
-        """Increment bounds of (v, s, w) per sample."""
-        return np.array([self.dv_max, self.ds_max, self.dw_max])
+        """Increment bounds of (v, s, w) per sample (read-only)."""
+        return _frozen([self.dv_max, self.ds_max, self.dw_max])
 
-    @property
+    @cached_property
     def can_stop(self) -> bool:
         """Whether the bounds admit no movement at all (a glider's v_min > 0 does not)."""
         return bool(np.all(self.lower[:2] <= 0.0) and np.all(self.upper[:2] >= 0.0))
 
-    @property
+    @cached_property
+    def clearance_weight(self) -> float:
+        """The weight of the later-step clearance's penalty (see ``clearance_penalty``)."""
+        if self.clearance_penalty is not None:
+            return self.clearance_penalty
+        return 1.0e4 if self.collision == "reachable" else 1.0e2
+
+    @cached_property
+    def max_speed(self) -> float:
+        """max(|v_min|, |s_min|, |v_max|, |s_max|), as in (22)."""
+        return max(abs(self.v_min), abs(self.s_min), abs(self.v_max), abs(self.s_max))
+
+    @cached_property
     def safety_distance(self) -> float:
         """Right-hand side of (22): d + sqrt(2) max(|v_min|, |s_min|, |v_max|, |s_max|)."""
-        vmax = max(abs(self.v_min), abs(self.s_min), abs(self.v_max), abs(self.s_max))
-        return self.collision_distance + np.sqrt(2.0) * vmax
+        return self.collision_distance + np.sqrt(2.0) * self.max_speed
+
+    @cached_property
+    def keep_distance(self) -> float:
+        """The distance the plans keep from every position a neighbour can reach.
+
+        (22)'s safety distance for ``collision = "paper"``; d + the margin otherwise.
+        """
+        if self.collision == "paper":
+            return self.safety_distance
+        return KEEP_FACTOR * self.collision_distance + self.collision_margin
+
+    @cached_property
+    def plan_clearances(self) -> list[tuple[float, float]]:
+        """The distances the plans keep beyond the first move, softly, with their weights.
+
+        With "reachable": the keep distance, weighted so that a plan does not run through what
+        its next first moves will have to keep clear of, and COMFORT times it, weighted
+        lightly: a fleet whose plans aim at the keep distance ends in clusters of vehicles that
+        block one another, but one that may not pass closer than the comfort distance cannot
+        change places. With (22) as printed, its safety distance.
+        """
+        if self.collision == "paper":
+            return [(self.safety_distance, self.clearance_weight)]
+        import os
+
+        if os.environ.get("UUV_NOCOMFORT"):
+            return [(self.keep_distance, self.clearance_weight)]
+        return [
+            (self.keep_distance, self.clearance_weight),
+            (COMFORT * self.keep_distance, COMFORT_PENALTY),
+        ]
+
+    @cached_property
+    def slot_spacing(self) -> float:
+        """The closest two slots of a formation may be and still be held.
+
+        The formation moves at up to v_max; a follower behind a leader keeps d + margin from
+        where the leader's move can take it. With (22) as printed, the safety distance.
+        """
+        if self.collision == "paper":
+            return self.safety_distance
+        return self.keep_distance + self.v_max
+
+    def next_move_range(self, last: np.ndarray | None, age: int) -> tuple[np.ndarray, np.ndarray]:
+        """The (v, s, w) a vehicle with these bounds can apply ``age`` samples after ``last``.
+
+        Within ``age`` increments of ``last`` (the bounds if it is unknown), and no movement at
+        all if the vehicle can stop: a fault stops it at once. ``age = 0`` is a movement known
+        exactly (a vehicle in fault says what it does).
+        """
+        if last is not None and age == 0:
+            return np.array(last, dtype=float), np.array(last, dtype=float)
+        lower, upper = self.lower.tolist(), self.upper.tolist()
+        if last is None:
+            lo, hi = lower, upper
+        else:
+            step = [max(age, 1) * x for x in self.max_increment.tolist()]
+            last = [float(u) for u in last]
+            bounds = zip(last, step, lower, upper, strict=True)
+            lo = [min(max(u - d, a), b) for u, d, a, b in bounds]
+            hi = [min(max(u + d, a), b) for u, d, a, b in zip(last, step, lo, upper, strict=True)]
+        if self.can_stop:
+            lo = [min(lo[0], 0.0), min(lo[1], 0.0), lo[2]]
+            hi = [max(hi[0], 0.0), max(hi[1], 0.0), hi[2]]
+        lo, hi = np.array(lo), np.array(hi)
+        return lo, hi
 
 
 @dataclass
@@ -122,6 +247,9 @@ class NdmpcSolution:
     status: str
     stability_violation: float  #: slack of the soft stability constraint (0 when it holds)
     solve_ms: float
+    #: how far the plan falls short of the keep distance beyond the first move (squared
+    #: formation units, summed over the neighbours; 0 when it keeps it)
+    clearance_violation: float = 0.0
     #: (lam_x, lam_g) at the solution; pass them to the next sample's solve as a warm start
     multipliers: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -165,6 +293,11 @@ def _rot(a):
     return c, s
 
 
+def _half_move(u):
+    """Half of a control's translation and none of its turn: the move's midpoint (eq. 2)."""
+    return ca.vertcat(0.5 * u[0], 0.5 * u[1], 0)
+
+
 def _formation_step(d, u, ul):
     """Eq. (3)-(4) in CasADi: d+ = T(w)(d - u + T^{-1}(theta^{ji}) ul)."""
     ct, st = _rot(d[2])
@@ -176,18 +309,79 @@ def _formation_step(d, u, ul):
     return ca.vertcat(cw * ex + sw * ey, -sw * ex + cw * ey, eth)
 
 
+class _Symbols:
+    """The decision variables and parameters of one problem, as CasADi symbols.
+
+    ``points`` neighbours' positions per neighbour the first move is checked against, each at
+    its fraction ``along[i]`` of the move.
+    """
+
+    def __init__(self, p: int, m: int, along: tuple[float, ...], samples: int):
+        self.p, self.m = p, m
+        self.along = tuple(a for a in along for _ in range(samples))  # per point of a neighbour
+        self.points = len(self.along)
+        self.U = ca.SX.sym("U", 3, p)
+        self.d0 = ca.SX.sym("d0", 3)
+        self.d_ref = ca.SX.sym("d_ref", 3)
+        self.UL = ca.SX.sym("UL", 3, p)  # leader's predicted controls for k ... k+p-1
+        self.Uprev = ca.SX.sym("Uprev", 3, p)  # own plan from k-1, for k-1 ... k+p-2
+        self.u_last = ca.SX.sym("u_last", 3)  # control applied at k-1
+        self.nb_pose = ca.SX.sym("nb_pose", 3, m)  # neighbours' configurations in own frame
+        self.nb_plan = ca.SX.sym("nb_plan", 3 * p, m)  # their predicted controls
+        self.nb_points = ca.SX.sym("nb_points", 2, m * self.points)  # first-move check points
+        self.nb_clearance = ca.SX.sym("nb_clearance", m * self.points)  # squared, per point
+        self.nb_trust = ca.SX.sym("nb_trust", m)  # weight of the clearance from each one's path
+        self.r_k = ca.SX.sym("r_k", 1)  # stability bound (21)
+        self.params = ca.vertcat(
+            self.d0,
+            self.d_ref,
+            ca.vec(self.UL),
+            ca.vec(self.Uprev),
+            self.u_last,
+            ca.vec(self.nb_pose),
+            ca.vec(self.nb_plan),
+            ca.vec(self.nb_points),
+            self.nb_clearance,
+            self.nb_trust,
+            self.r_k,
+        )
+
+
+class _Clearance(NamedTuple):
+    """A distance kept from a neighbour beyond the first move, softly (one slack)."""
+
+    seen: list  #: the neighbour as seen at each checked point of the later moves
+    distance: float
+    weight: object  #: the slack's weight (a CasADi expression of the trust)
+    keeps: bool  #: whether it is the keep distance (what the next first moves must keep)
+    always: bool = False  #: whether it is kept whatever the trust
+
+
+class _Constraints:
+    """Constraint expressions with their bounds, in the order they are added."""
+
+    def __init__(self):
+        self.g, self.lb, self.ub = [], [], []
+
+    def add(self, expr, lb: float, ub: float = ca.inf) -> None:
+        """Add ``lb <= expr <= ub``."""
+        self.g.append(expr)
+        self.lb.append(lb)
+        self.ub.append(ub)
+
+
 class NdmpcProblem:
     """One agent's ND-MPC, built once and solved with parameters each sample.
 
     Parameters
     ----------
     settings : NdmpcSettings
-        Horizon, bounds, weights, collision distance and solver options.
+        Horizon, bounds, weights, collision constraint and solver options.
     ipopt_options : dict, optional
         Extra CasADi/IPOPT options for the IPOPT solves (the backend, or the fast backend's rescue).
     evasive : bool
-        Build the evasive variant, for the samples where (22) cannot hold (see the module
-        docstring); it needs ``settings.stability == "off"``.
+        Build the evasive variant, for the samples where the first-move constraint cannot hold
+        (see the module docstring); it needs ``settings.stability == "off"``.
 
     Examples
     --------
@@ -204,123 +398,247 @@ class NdmpcProblem:
     ):
         if evasive and settings.stability != "off":
             raise ValueError("the evasive problem has no stability constraint: stability='off'")
+        if settings.collision not in COLLISIONS:
+            raise ValueError(
+                f"unknown collision constraint {settings.collision!r}: expected "
+                f"{' or '.join(map(repr, COLLISIONS))}"
+            )
         self.settings = s = settings
         self.evasive = evasive
-        p, m = s.horizon, s.neighbours
-        self.p, self.m = p, m
-        U = ca.SX.sym("U", 3, p)
-        slack = ca.SX.sym("slack", 1)
-        d0 = ca.SX.sym("d0", 3)
-        d_ref = ca.SX.sym("d_ref", 3)
-        UL = ca.SX.sym("UL", 3, p)  # leader's predicted controls for k ... k+p-1
-        Uprev = ca.SX.sym("Uprev", 3, p)  # own plan from k-1, for k-1 ... k+p-2
-        u_last = ca.SX.sym("u_last", 3)  # control applied at k-1
-        NB = ca.SX.sym("NB", 3, m)  # neighbours' configurations in own frame
-        NBU = ca.SX.sym("NBU", 3 * p, m)  # neighbours' predicted controls (broadcast plans)
-        NBC = ca.SX.sym("NBC", m)  # squared first-move clearance per neighbour
-        NBW = ca.SX.sym("NBW", m)  # 1 where a neighbour's plan is fresh enough to plan round it
-        r_k = ca.SX.sym("r_k", 1)  # stability bound (21)
-        clear = ca.SX.sym("clear", m)  # slack of the later-step clearances
-        params = ca.vertcat(
-            d0, d_ref, ca.vec(UL), ca.vec(Uprev), u_last, ca.vec(NB), ca.vec(NBU), NBC, NBW, r_k
-        )
+        self.p, self.m = s.horizon, s.neighbours
+        reachable = s.collision == "reachable"
+        along = EVASIVE_ALONG if evasive else REACHABLE_ALONG if reachable else (1.0,)
+        self._speeds = REACH_SAMPLES if reachable else 1
+        self._sways = REACH_SAMPLES if reachable and s.s_max > s.s_min else 1
+        self.sym = sym = _Symbols(self.p, self.m, along, self._speeds * self._sways)
+        self._along = np.array(sym.along)
+        self._fractions = sorted(set(along))
+        starts = [0.0, *self._fractions[:-1]]
+        self._gap = max(b - a for a, b in zip(starts, self._fractions, strict=True))
+        self._speed_steps = np.linspace(0.0, 1.0, self._speeds).tolist()
+        self._sway_steps = np.linspace(0.0, 1.0, self._sways).tolist()
 
-        def disp_cost(d):
-            e = d - d_ref
-            return s.rho_x * e[0] ** 2 + s.rho_y * e[1] ** 2 + s.rho_theta * ca.sin(e[2] / 2) ** 2
-
-        cost = 0
-        d = d0
-        prev_u = u_last
-        g, lbg, ubg = [], [], []
-        inc = self.settings.max_increment
-        for h in range(p):
-            u = U[:, h]
-            d = _formation_step(d, u, UL[:, h])
-            du = u - prev_u
-            cost += disp_cost(d) + s.mu * ca.sumsqr(u) + s.sigma * ca.sumsqr(du)
-            if h < p - 1:
-                cost += s.eta * ca.sumsqr(u - Uprev[:, h + 1])
-            g.append(du)
-            lbg += list(-inc)
-            ubg += list(inc)
-            prev_u = u
-        # (22): the first move keeps the safety distance from where each neighbour is now, which
-        # covers any move the neighbour makes meanwhile (a hard constraint; for a neighbour that is
-        # already closer, the first move may not bring it closer still, which is feasible unless
-        # the vehicle cannot stop and the neighbour is ahead: solve() finds that case from the
-        # bounds and reports it without a solve). Beyond the first move the neighbours are
-        # predicted with their broadcast plans and the same distance is kept softly (an exact L1
-        # penalty), so that the plan steers round a stopped vehicle instead of running into (22)
-        # again at every sample.
-        # The evasive variant instead keeps d, hard, from every neighbour with a fresh plan along
-        # its predicted path, from the first move on (NBW = 0 makes the constraint 0 >= 0).
-        safety = s.safety_distance
-        shortfall = []  # per neighbour, the slack its later-step clearances need
-        for j in range(m):
-            for along in EVASIVE_ALONG if evasive else (1.0,):
-                g.append(ca.sumsqr(NB[:2, j] - along * U[:2, 0]) - NBC[j])
-                lbg.append(0.0)
-                ubg.append(ca.inf)
-            dn = NB[:, j]
-            if evasive:
-                for h in range(p):
-                    dn = _formation_step(dn, U[:, h], NBU[3 * h : 3 * h + 3, j])
-                    g.append(NBW[j] * (ca.sumsqr(dn[:2]) - s.collision_distance**2))
-                    lbg.append(0.0)
-                    ubg.append(ca.inf)
-                continue
-            worst = 0
-            for h in range(p - 1):
-                dn = _formation_step(dn, U[:, h], NBU[3 * h : 3 * h + 3, j])
-                nxt = _formation_step(dn, U[:, h + 1], NBU[3 * h + 3 : 3 * h + 6, j])
-                g.append(ca.sumsqr(nxt[:2]) - safety**2 + clear[j])
-                lbg.append(0.0)
-                ubg.append(ca.inf)
-                worst = ca.fmax(worst, safety**2 - ca.sumsqr(nxt[:2]))
-            shortfall.append(worst)
-            cost += CLEARANCE_PENALTY * NBW[j] * clear[j]
-        x = ca.vec(U) if evasive else ca.vertcat(ca.vec(U), clear)
-        if s.stability != "off":
-            # (20): terminal stage of the shifted previous plan completed by the new last control
-            dc = d0
-            for h in range(p - 1):
-                dc = _formation_step(dc, Uprev[:, h + 1], UL[:, h])
-            dc = _formation_step(dc, U[:, p - 1], UL[:, p - 1])
-            terminal = (
-                disp_cost(dc)
-                + s.mu * ca.sumsqr(U[:, p - 1])
-                + s.sigma * ca.sumsqr(U[:, p - 1] - Uprev[:, p - 1])
-            )
-            if s.stability == "soft":
-                shortfall.append(ca.fmax(0, terminal - r_k))
-                g.append(terminal - r_k - slack)
-                cost += s.stability_penalty * slack
-                x = ca.vertcat(x, slack)
-            else:
-                g.append(terminal - r_k)
-            lbg.append(-ca.inf)
-            ubg.append(0.0)
+        g = _Constraints()
+        cost = self._tracking_cost(g)
+        x, cost, shortfall = self._collision(g, cost)
         self._has_slack = s.stability == "soft"
         if s.stability != "off":
-            u_tail = ca.SX.sym("u_tail", 3)
-            terminal_of_tail = ca.substitute(terminal, U[:, p - 1], u_tail)
-            tail_params = ca.vertcat(d0, d_ref, ca.vec(UL), ca.vec(Uprev))
-            self._terminal = ca.Function("terminal", [U, d0, d_ref, UL, Uprev], [terminal])
-            tail_nlp = {"x": u_tail, "p": tail_params, "f": terminal_of_tail}
-            tail_opts = {
-                "print_time": False,
-                "ipopt.print_level": 0,
-                "ipopt.sb": "yes",
-                "ipopt.max_iter": 50,
-            }
-            if s.solver == "sqp":
-                self._tail_solver = CompiledSqp(
-                    f"ndmpc_tail_p{p}", tail_nlp, s.lower, s.upper, [], [], rescue_options=tail_opts
+            x, cost, worst = self._stability(g, x, cost)
+            shortfall += worst  # per slack, the smallest value that satisfies its constraints
+        self._lbg, self._ubg = np.array(g.lb, float), np.array(g.ub, float)
+        self._bounds(evasive)
+        self._build_solver(x, cost, g, ipopt_options)
+        # The smallest slacks that satisfy their constraints at a guess: starting the solver there
+        # saves the SQP method iterations spent recovering from a needlessly infeasible start.
+        self._slacks_at = _InPlace(
+            ca.Function("slacks_at", [sym.U, sym.params], [ca.vertcat(*shortfall)])
+        )
+        self._merit_at = _InPlace(self._merit(x, cost, g, shortfall))
+
+    def _merit(self, x, cost, g: _Constraints, shortfall) -> ca.Function:
+        """The cost of a plan with its slacks at their least, plus its violations, weighted.
+
+        What a plan is worth as a start: a local optimum no better than a simple plan (braking,
+        or going straight to the slot) sits in the wrong basin.
+        """
+        sym = self.sym
+        x_at = ca.vertcat(ca.vec(sym.U), *shortfall)
+        gs = ca.substitute(ca.vertcat(*g.g), x, x_at)
+        lb, ub = np.array(g.lb, float), np.array(g.ub, float)
+        over = ca.sum1(ca.fmax(0, ca.DM(lb) - gs) + ca.fmax(0, gs - ca.DM(np.minimum(ub, 1e20))))
+        value = ca.substitute(cost, x, x_at) + MERIT_VIOLATION * over
+        return ca.Function("merit", [sym.U, sym.params], [value])
+
+    # -- the problem, part by part -------------------------------------------------------------
+    def _disp_cost(self, d):
+        s, e = self.settings, d - self.sym.d_ref
+        return s.rho_x * e[0] ** 2 + s.rho_y * e[1] ** 2 + s.rho_theta * ca.sin(e[2] / 2) ** 2
+
+    def _tracking_cost(self, g: _Constraints):
+        """The cost (19) over the horizon, with the increment bounds (1b) as constraints."""
+        s, sym = self.settings, self.sym
+        cost, d, prev_u = 0, sym.d0, sym.u_last
+        inc = s.max_increment
+        for h in range(self.p):
+            u = sym.U[:, h]
+            d = _formation_step(d, u, sym.UL[:, h])
+            du = u - prev_u
+            cost += self._disp_cost(d) + s.mu * ca.sumsqr(u) + s.sigma * ca.sumsqr(du)
+            if h < self.p - 1:
+                cost += s.eta * ca.sumsqr(u - sym.Uprev[:, h + 1])
+            for i in range(3):
+                g.add(du[i], -inc[i], inc[i])
+            prev_u = u
+        return cost
+
+    def _collision(self, g: _Constraints, cost):
+        """Per neighbour: its first-move check points, then its clearance beyond the first move.
+
+        Returns the decision variables (the controls, and the clearance slacks of the ordinary
+        problem), the cost with their penalties, and each slack's least satisfying value; the
+        slacks' upper bounds go to ``self._slack_caps``.
+        """
+        sym = self.sym
+        x, shortfall, self._slack_caps, self._keep_slacks = ca.vec(sym.U), [], [], []
+        for j in range(self.m):
+            for i in range(j * sym.points, (j + 1) * sym.points):
+                a = sym.along[i % sym.points]
+                reach = sym.nb_points[:, i] - a * sym.U[:2, 0]
+                g.add(ca.sumsqr(reach) - sym.nb_clearance[i], 0.0)
+            if self.evasive:
+                slack = ca.SX.sym(f"evade{j}")
+                shortfall.append(self._evasive_horizon(g, j, slack))
+                self._slack_caps.append(self.settings.keep_distance**2)
+                self._keep_slacks.append((j, True, False))
+                cost += EVASIVE_PENALTY * slack
+                x = ca.vertcat(x, slack)
+                continue
+            for c in self._later_clearances(j):
+                slack = ca.SX.sym(f"clear{j}_{len(self._slack_caps)}")
+                worst = 0
+                for e in c.seen:
+                    g.add(ca.sumsqr(e[:2]) - c.distance**2 + slack, 0.0)
+                    worst = ca.fmax(worst, c.distance**2 - ca.sumsqr(e[:2]))
+                shortfall.append(worst)
+                self._slack_caps.append(c.distance**2)
+                self._keep_slacks.append((j, c.keeps, c.always))
+                cost += c.weight * slack
+                x = ca.vertcat(x, slack)
+        return x, cost, shortfall
+
+    def _later_clearances(self, j: int) -> list[_Clearance]:
+        """Beyond the first move, the distances kept from neighbour j, softly, with their weights.
+
+        Along j's predicted path, each of ``plan_clearances`` (weighted by the
+        trust in its plan; the keep distance, what the next first moves will have to keep,
+        from any neighbour planned round at all, and halfway through each move as well: the
+        first move is checked all along). A neighbour that can stop is also kept clear of where
+        it would be if it stopped at the start of each step, as the first move of that step
+        will have to be (a plan that ran through that spot would be blocked again at every
+        sample); and, whatever the trust, the second move keeps clear of where it is now: a
+        vehicle too fast to brake in one sample must not be planned into a neighbour that
+        stops, or that gives way.
+        """
+        s, sym = self.settings, self.sym
+        reachable = s.collision == "reachable"
+        stops = reachable and s.can_stop
+        still = ca.SX.zeros(3)
+        dn, ends, mids = sym.nb_pose[:, j], [], []
+        for h in range(self.p - 1):
+            dn = _formation_step(dn, sym.U[:, h], sym.nb_plan[3 * h : 3 * h + 3, j])
+            own, theirs = sym.U[:, h + 1], sym.nb_plan[3 * h + 3 : 3 * h + 6, j]
+            ends.append(_formation_step(dn, own, theirs))
+            if reachable:  # halfway: half of each translation, before the turns
+                mids.append(_formation_step(dn, _half_move(own), _half_move(theirs)))
+            if stops:
+                ends.append(_formation_step(dn, own, still))
+                mids.append(_formation_step(dn, _half_move(own), still))
+        trust = sym.nb_trust[j]
+        out = []
+        for i, (distance, weight) in enumerate(s.plan_clearances):
+            if reachable and i == 0:
+                out.append(
+                    _Clearance(ends + mids, distance, weight * ca.if_else(trust > 0, 1, 0), True)
                 )
             else:
-                self._tail_solver = ca.nlpsol("terminal_min", "ipopt", tail_nlp, tail_opts)
-        nlp = {"x": x, "p": params, "f": cost, "g": ca.vertcat(*g)}
+                out.append(_Clearance(ends, distance, weight * trust, distance <= s.keep_distance))
+        if stops:
+            first = _formation_step(sym.nb_pose[:, j], sym.U[:, 0], still)
+            now = [_formation_step(first, sym.U[:, 1], still)]
+            now.append(_formation_step(first, _half_move(sym.U[:, 1]), still))
+            out.append(_Clearance(now, s.keep_distance, s.clearance_weight, True, always=True))
+        return out
+
+    def _evasive_horizon(self, g: _Constraints, j: int, slack):
+        """Along neighbour j's path, if trusted, the keep distance (an exact L1 penalty).
+
+        For a neighbour the first move must come closer to, what that move keeps from it: the
+        plan turns away instead of running on. Where the bounds cannot keep even that (a glider
+        heading for a stopped vehicle close ahead), the penalty makes it turn away as hard as
+        they allow. Returns the slack's least satisfying value.
+        """
+        s, sym = self.settings, self.sym
+        keep = (s.collision_distance if s.collision == "paper" else s.keep_distance) ** 2
+        k = sym.points
+        least = ca.fmin(keep, ca.mmin(sym.nb_clearance[j * k : (j + 1) * k]))
+        dn, worst = sym.nb_pose[:, j], 0
+        seen = []
+        for h in range(self.p):
+            own, theirs = sym.U[:, h], sym.nb_plan[3 * h : 3 * h + 3, j]
+            if h and s.collision == "reachable":  # halfway too: a move may jump through it
+                seen.append(_formation_step(dn, _half_move(own), _half_move(theirs)))
+            dn = _formation_step(dn, own, theirs)
+            seen.append(dn)
+        for e in seen:
+            g.add(sym.nb_trust[j] * (ca.sumsqr(e[:2]) - least) + slack, 0.0)
+            worst = ca.fmax(worst, sym.nb_trust[j] * (least - ca.sumsqr(e[:2])))
+        return worst
+
+    def _stability(self, g: _Constraints, x, cost):
+        """(20): the terminal stage of the shifted previous plan completed by the new last control.
+
+        Hard, or soft with an exact L1 penalty on its violation.
+        """
+        s, sym, p = self.settings, self.sym, self.p
+        dc = sym.d0
+        for h in range(p - 1):
+            dc = _formation_step(dc, sym.Uprev[:, h + 1], sym.UL[:, h])
+        dc = _formation_step(dc, sym.U[:, p - 1], sym.UL[:, p - 1])
+        terminal = (
+            self._disp_cost(dc)
+            + s.mu * ca.sumsqr(sym.U[:, p - 1])
+            + s.sigma * ca.sumsqr(sym.U[:, p - 1] - sym.Uprev[:, p - 1])
+        )
+        worst = []
+        if s.stability == "soft":
+            slack = ca.SX.sym("slack", 1)
+            worst.append(ca.fmax(0, terminal - sym.r_k))
+            g.add(terminal - sym.r_k - slack, -ca.inf, 0.0)
+            cost += s.stability_penalty * slack
+            x = ca.vertcat(x, slack)
+        else:
+            g.add(terminal - sym.r_k, -ca.inf, 0.0)
+        self._terminal_problem(terminal)
+        return x, cost, worst
+
+    def _terminal_problem(self, terminal) -> None:
+        """The smallest left side of (20) over the last control alone (see min_terminal_stage)."""
+        s, sym, p = self.settings, self.sym, self.p
+        u_tail = ca.SX.sym("u_tail", 3)
+        terminal_of_tail = ca.substitute(terminal, sym.U[:, p - 1], u_tail)
+        tail_params = ca.vertcat(sym.d0, sym.d_ref, ca.vec(sym.UL), ca.vec(sym.Uprev))
+        self._terminal = ca.Function(
+            "terminal", [sym.U, sym.d0, sym.d_ref, sym.UL, sym.Uprev], [terminal]
+        )
+        tail_nlp = {"x": u_tail, "p": tail_params, "f": terminal_of_tail}
+        tail_opts = {
+            "print_time": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": 50,
+        }
+        if s.solver == "sqp":
+            self._tail_solver = CompiledSqp(
+                f"ndmpc_tail_p{p}", tail_nlp, s.lower, s.upper, [], [], rescue_options=tail_opts
+            )
+        else:
+            self._tail_solver = ca.nlpsol("terminal_min", "ipopt", tail_nlp, tail_opts)
+
+    def _bounds(self, evasive: bool) -> None:
+        """Bounds of the controls (1a) and of the slacks."""
+        s, p = self.settings, self.p
+        slacks = np.array(self._slack_caps)
+        lbx = np.concatenate([np.tile(s.lower, p), np.zeros(len(slacks))])
+        # a clearance slack never needs more than its distance squared; the bound keeps the SQP
+        # steps finite where a slack costs nothing (a neighbour without a fresh plan)
+        ubx = np.concatenate([np.tile(s.upper, p), slacks])
+        if self._has_slack:
+            lbx, ubx = np.append(lbx, 0.0), np.append(ubx, np.inf)
+        self._lbx, self._ubx = lbx, ubx
+
+    def _build_solver(self, x, cost, g: _Constraints, ipopt_options) -> None:
+        s, sym, p = self.settings, self.sym, self.p
+        nlp = {"x": x, "p": sym.params, "f": cost, "g": ca.vertcat(*g.g)}
         opts = {
             "print_time": False,
             "ipopt.print_level": 0,
@@ -331,26 +649,18 @@ class NdmpcProblem:
             "ipopt.mu_init": 1e-3,
             **(ipopt_options or {}),
         }
-        self._lbg, self._ubg = np.array(lbg, float), np.array(ubg, float)
-        slacks = 0 if evasive else m
-        lbx = np.concatenate([np.tile(s.lower, p), np.zeros(slacks)])
-        # a clearance slack never needs more than safety²; the bound keeps the SQP steps finite
-        # where a slack costs nothing (a neighbour without a fresh plan)
-        ubx = np.concatenate([np.tile(s.upper, p), np.full(slacks, safety**2)])
-        if self._has_slack:
-            lbx, ubx = np.append(lbx, 0.0), np.append(ubx, np.inf)
-        self._lbx, self._ubx = lbx, ubx
         # Rollout of the prediction model, which the SQP backend returns with its solution
-        D = [d0]
+        D = [sym.d0]
         for h in range(p):
-            D.append(_formation_step(D[-1], U[:, h], UL[:, h]))
+            D.append(_formation_step(D[-1], sym.U[:, h], sym.UL[:, h]))
         if s.solver == "sqp":
+            kind = "evasive" if self.evasive else s.stability
             self._solver = None
             self._fast = CompiledSqp(
-                f"ndmpc_{'evasive' if evasive else s.stability}_p{p}_m{m}",
+                f"ndmpc_{s.collision}_{kind}_p{p}_m{self.m}_k{sym.points}",
                 nlp,
-                lbx,
-                ubx,
+                self._lbx,
+                self._ubx,
                 self._lbg,
                 self._ubg,
                 extras=[ca.horzcat(*D)],
@@ -362,10 +672,8 @@ class NdmpcProblem:
             self._solver = ca.nlpsol("ndmpc", "ipopt", nlp, opts)
         else:
             raise ValueError(f"unknown ND-MPC solver {s.solver!r}: expected 'ipopt' or 'sqp'")
-        # The smallest slacks that satisfy their constraints at a guess: starting the solver there
-        # saves the SQP method iterations spent recovering from a needlessly infeasible start.
-        self._slacks_at = _InPlace(ca.Function("slacks_at", [U, params], [ca.vertcat(*shortfall)]))
 
+    # -- figures of the problem on floats --------------------------------------------------------
     def terminal_stage(self, plan, d, d_ref, leader_plan, prev_plan) -> float:
         """Left side of (20) for ``plan``'s last control (needs stability != 'off')."""
         return float(self._terminal(plan.T, d, d_ref, leader_plan.T, prev_plan.T))
@@ -454,36 +762,102 @@ class NdmpcProblem:
             )
         return r
 
-    def _first_move_clearance(self, nb: np.ndarray, u_last: np.ndarray):
-        """Squared distances (22) asks the first move to keep, and why no first move can.
+    # -- the first move's clearances -------------------------------------------------------------
+    def check_points(
+        self, nb_pose: np.ndarray, moves: np.ndarray, u_last: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Where each neighbour can be during the first move, and the distance kept from each.
 
-        The safety distance, or for a neighbour already closer its present distance (the move
-        may not bring it closer). A vehicle that cannot stop cannot keep a neighbour dead ahead
-        at its present distance: the problem is infeasible then, which the corner of the
-        admissible (v, s) box farthest from the neighbour shows without a solve. (Neighbours
-        are judged one at a time: the check finds most infeasible problems, not all.)
+        Parameters
+        ----------
+        nb_pose : ndarray (m, 3)
+            The neighbours' configurations in this vehicle's frame (parked ones far away).
+        moves : ndarray (m, 2, 3)
+            Per neighbour the lowest and highest (v, s, w) its next move can take.
+        u_last : ndarray (3,)
+            This vehicle's last control, for the reach of its own move.
 
         Returns
         -------
-        clearance : ndarray (m,)
-            Squared distance per neighbour.
+        points : ndarray (m * K, 2)
+            The neighbours' positions checked, each at its fraction of the move
+            (:attr:`along`), K per neighbour.
+        keep : ndarray (m * K,)
+            The squared distance to keep from each, before the clamp for neighbours that are
+            already closer.
+        """
+        s, sym, m = self.settings, self.sym, self.m
+        if s.collision == "paper":  # the neighbour as it is now, at the safety distance
+            points = np.repeat(nb_pose[:, :2], sym.points, axis=0)
+            return points, np.full(len(points), s.safety_distance**2)
+        lo, hi = self._first_move_range(u_last)
+        own = math.hypot(max(abs(lo[0]), abs(hi[0])), max(abs(lo[1]), abs(hi[1])))
+        fractions, gap = self._fractions, self._gap
+        keep0 = s.keep_distance**2
+        points, keep = [], []
+        # on Python floats: a few dozen points per solve of every agent
+        for (x, y, th), ((v0, s0, _), (v1, s1, _)) in zip(
+            nb_pose.tolist(), moves.tolist(), strict=True
+        ):
+            c, sn = math.cos(th), math.sin(th)
+            v = [v0 + (v1 - v0) * f for f in self._speed_steps]
+            w = [s0 + (s1 - s0) * f for f in self._sway_steps]
+            grid = [(a, b) for a in v for b in w]
+            move = [(c * a - sn * b, sn * a + c * b) for a, b in grid]
+            reach = max(math.hypot(a, b) for a, b in grid)
+            # the distance holds between the points too: half their spacing in each direction
+            # (time along the moves, the neighbour's speed and its sway)
+            spacing = (
+                (gap * (own + reach) / 2) ** 2
+                + ((v1 - v0) / max(self._speeds - 1, 1) / 2) ** 2
+                + ((s1 - s0) / max(self._sways - 1, 1) / 2) ** 2
+            )
+            for f in fractions:
+                points.extend((x + f * mx, y + f * my) for mx, my in move)
+            keep.extend([keep0 + spacing] * sym.points)
+        return np.array(points).reshape(m * sym.points, 2), np.array(keep)
+
+    def _first_move_clearance(self, points: np.ndarray, keep: np.ndarray, u_last: np.ndarray):
+        """Squared distances the first move must keep, and why no first move can.
+
+        ``keep``, or for a point already closer its present distance (the move may not bring
+        it closer; with "reachable", a :data:`CREEP` closer, but not below the collision
+        distance times :data:`CREEP_FLOOR`). A vehicle that cannot stop cannot keep a
+        neighbour dead ahead at its present distance: the problem is infeasible then, which
+        the corner of the admissible (v, s) box farthest from the point shows without a solve.
+        (Points are judged one at a time: the check finds most infeasible problems, not all.)
+
+        Returns
+        -------
+        clearance : ndarray (m * K,)
+            Squared distance per point.
         infeasible : str
-            Empty if some admissible first move keeps each neighbour's clearance taken alone,
-            else why none does.
+            Empty if some admissible first move keeps each point's clearance taken alone, else
+            why none does.
         """
         s = self.settings
-        safety, shrink = s.safety_distance**2, (1.0 - 1e-9) ** 2
-        # on Python floats: a handful of neighbours, every solve of every agent
-        clearance = [min(safety, (x * x + y * y) * shrink) for x, y in nb[:, :2].tolist()]
+        strict = (1.0 - 1e-9) ** 2
+        now = np.einsum("ij,ij->i", points, points)
+        if s.collision == "reachable":
+            floor = (CREEP_FLOOR * s.collision_distance) ** 2
+            closer = np.where(
+                now > floor, np.maximum(now * (1.0 - CREEP) ** 2, floor), now * strict
+            )
+        else:
+            closer = now * strict
+        clearance = np.minimum(keep, closer)
         lo, hi = self._first_move_range(u_last)
         if any(a > b for a, b in zip(lo, hi, strict=True)):
-            return np.array(clearance), OUT_OF_RANGE
-        for (x, y), keep in zip(nb[:, :2].tolist(), clearance, strict=True):
-            fx = lo[0] if abs(x - lo[0]) >= abs(x - hi[0]) else hi[0]
-            fy = lo[1] if abs(y - lo[1]) >= abs(y - hi[1]) else hi[1]
-            if (x - fx) ** 2 + (y - fy) ** 2 < keep:
-                return np.array(clearance), "no admissible first move keeps (22) for a neighbour"
-        return np.array(clearance), ""
+            return clearance, OUT_OF_RANGE
+        a = np.tile(self._along, self.m)
+        lo2, hi2 = np.array(lo[:2]), np.array(hi[:2])
+        # the corner of the box of first moves farthest from each point
+        far = np.where(
+            np.abs(points - a[:, None] * lo2) >= np.abs(points - a[:, None] * hi2), lo2, hi2
+        )
+        if np.any(((points - a[:, None] * far) ** 2).sum(axis=1) < clearance):
+            return clearance, "no admissible first move keeps a neighbour clear"
+        return clearance, ""
 
     def _first_move_range(self, u_last: np.ndarray) -> tuple[list[float], list[float]]:
         """The admissible (v, s, w) of the first move: the bounds, within one increment."""
@@ -492,14 +866,15 @@ class NdmpcProblem:
         hi = np.minimum(s.upper, u_last + s.max_increment).tolist()
         return lo, hi
 
-    def _evasive_clearance(self, nb, trust, clearance, u_last) -> np.ndarray:
+    def _evasive_clearance(self, nb, points, trust, clearance, u_last) -> np.ndarray:
         """First-move clearances of the evasive problem (the range must not be empty).
 
         The admissible (v, s) box of the first move is searched on a grid for the move that
-        falls least short of (22)'s clearance from every neighbour, all along the move (at the
-        fractions ``EVASIVE_ALONG``); each neighbour is then held to what that move keeps (at
-        most (22)'s), so that move meets every first-move constraint. A neighbour whose plan
-        is known is held to at most d: the problem keeps d from it over the horizon instead.
+        falls least short of every point's clearance, each at its fraction of the move; each
+        neighbour is then held to the least that move keeps from its points (at most their
+        clearance), so that move meets every first-move constraint. A neighbour whose plan is
+        known is held to at most the keep distance (d + margin): the problem keeps that from it
+        over the horizon instead.
         """
         s = self.settings
         lo, hi = self._first_move_range(u_last)
@@ -509,16 +884,103 @@ class NdmpcProblem:
             indexing="ij",
         )
         moves = np.stack([surge.ravel(), sway.ravel()], axis=1)
-        # (moves, neighbours): the smallest squared distance at the checked points of each move
-        kept = np.min(
-            [((nb[None, :, :2] - a * moves[:, None, :]) ** 2).sum(axis=2) for a in EVASIVE_ALONG],
-            axis=0,
-        )
-        best = np.argmax((kept - clearance).min(axis=1))
-        out = np.minimum(clearance, kept[best] * (1.0 - 1e-6) ** 2)
-        known = (trust > 0) & (nb[:, 0] < NO_NEIGHBOUR)
-        out[known] = np.minimum(out[known], s.collision_distance**2)
+        along = np.tile(self._along, self.m)
+        k = self.sym.points
+        # (moves, points): the squared distance of each move to each point at its fraction
+        kept = ((points[None, :, :] - along[None, :, None] * moves[:, None, :]) ** 2).sum(axis=2)
+        # per neighbour the least over its points: a move is judged all along its way
+        best = np.argmax((kept - clearance).reshape(len(moves), self.m, k).min(axis=2).min(axis=1))
+        least = kept[best].reshape(self.m, k).min(axis=1)
+        out = np.minimum(clearance, np.repeat(least, k) * (1.0 - 1e-6) ** 2)
+        known = np.repeat((trust > 0) & (nb[:, 0] < NO_NEIGHBOUR), k)
+        keep = s.collision_distance if s.collision == "paper" else s.keep_distance
+        out[known] = np.minimum(out[known], keep**2)
         return out
+
+    def _parameters(
+        self,
+        d,
+        d_ref,
+        leader_plan,
+        prev_plan,
+        u_last,
+        neighbours,
+        neighbour_plans,
+        neighbour_trust,
+        r_k,
+        neighbour_moves,
+    ) -> tuple[np.ndarray, str]:
+        """The parameter vector of a solve, and why no first move can keep clear ('' if one can)."""
+        s, p, m = self.settings, self.p, self.m
+        nb = np.zeros((m, 3))
+        nb[:, :2] = NO_NEIGHBOUR
+        nbu = np.zeros((m, p, 3))
+        trust = np.zeros(m)
+        moves = np.tile(np.stack(s.next_move_range(None, 1)), (m, 1, 1))
+        if neighbours is not None and len(neighbours) and m:
+            neighbours = np.asarray(neighbours, float)
+            order = nearest(neighbours, m)
+            nb[: len(order)] = neighbours[order]
+            if neighbour_plans is not None:
+                nbu[: len(order)] = np.asarray(neighbour_plans, float)[order]
+            given = np.ones(len(neighbours)) if neighbour_trust is None else neighbour_trust
+            trust[: len(order)] = np.asarray(given, float)[order]
+            if neighbour_moves is not None:
+                moves[: len(order)] = np.asarray(neighbour_moves, float)[order]
+        if self.evasive:
+            trust = (trust >= 1.0).astype(float)
+        points, keep = self.check_points(nb, moves, u_last)
+        first_move, infeasible = self._first_move_clearance(points, keep, u_last)
+        if self.evasive and infeasible != OUT_OF_RANGE:
+            first_move = self._evasive_clearance(nb, points, trust, first_move, u_last)
+            infeasible = ""
+        params = np.concatenate(
+            [
+                d,
+                d_ref,
+                leader_plan.ravel(),
+                prev_plan.ravel(),
+                u_last,
+                nb.ravel(),
+                nbu.ravel(),
+                points.ravel(),
+                first_move,
+                trust,
+                [r_k],
+            ]
+        )
+        return params, infeasible
+
+    def _trust_of(self, params: np.ndarray) -> np.ndarray:
+        """The neighbours' trust weights within a parameter vector (just before r_k)."""
+        return params[-1 - self.m : -1]
+
+    def merits(self, plans: list[np.ndarray], d, d_ref, leader_plan, **known) -> np.ndarray:
+        """The merit of each of ``plans`` as a start (see :meth:`_merit`); ``known`` as solve's.
+
+        Infinite if no first move can keep clear.
+        """
+        p = self.p
+        u_last = known.get("u_last")
+        u_last = np.zeros(3) if u_last is None else np.asarray(u_last, float)
+        prev_plan = known.get("prev_plan")
+        prev_plan = np.tile(u_last, (p, 1)) if prev_plan is None else prev_plan
+        params, infeasible = self._parameters(
+            d,
+            d_ref,
+            leader_plan,
+            prev_plan,
+            u_last,
+            known.get("neighbours"),
+            known.get("neighbour_plans"),
+            known.get("neighbour_trust"),
+            known.get("r_k", NO_STABILITY_BOUND),
+            known.get("neighbour_moves"),
+        )
+        if infeasible:
+            return np.full(len(plans), np.inf)
+        lo, hi = self._lbx[: 3 * p], self._ubx[: 3 * p]
+        return np.array([self._merit_at(np.clip(u.ravel(), lo, hi), params)[0] for u in plans])
 
     def solve(
         self,
@@ -533,6 +995,7 @@ class NdmpcProblem:
         r_k: float = NO_STABILITY_BOUND,
         warm_start: np.ndarray | None = None,
         multipliers: tuple[np.ndarray, np.ndarray] | None = None,
+        neighbour_moves: np.ndarray | None = None,
     ) -> NdmpcSolution:
         """Solve the problem for the current information.
 
@@ -554,8 +1017,10 @@ class NdmpcProblem:
         neighbour_plans : ndarray (q, p, 3), optional
             Their predicted controls for k ... k+p-1; default: they stay where they are.
         neighbour_trust : ndarray (q,), optional
-            1 where a neighbour's predicted controls are fresh enough to plan round it beyond the
-            first move, 0 where they are not (then only (22) holds for it); default all 1.
+            The weight of the clearance kept from each neighbour's predicted path beyond the
+            first move: 1 where its predicted controls are fresh, less where they are a guess (a
+            stale plan), 0 for none (only the first-move constraint holds for it); default all
+            1. The evasive problem keeps the neighbours of weight 1 clear, hard.
         r_k : float
             The stability bound (21); the default switches the constraint off for this sample.
         warm_start : ndarray (p, 3), optional
@@ -563,43 +1028,30 @@ class NdmpcProblem:
         multipliers : (ndarray, ndarray), optional
             Multipliers to start from, as the previous sample's :class:`NdmpcSolution` holds them;
             in closed loop they cut the SQP backend's iterations severalfold.
+        neighbour_moves : ndarray (q, 2, 3), optional
+            Per neighbour the lowest and highest (v, s, w) its next move can take
+            (:meth:`NdmpcSettings.next_move_range`); default any within the bounds.
         """
-        p, m = self.p, self.m
+        p = self.p
+        t0 = time.perf_counter()
         u_last = np.zeros(3) if u_last is None else np.asarray(u_last, float)
         if prev_plan is None:
             prev_plan = np.tile(u_last, (p, 1))
-        nb = np.zeros((m, 3))
-        nb[:, :2] = NO_NEIGHBOUR
-        nbu = np.zeros((m, p, 3))
-        trust = np.zeros(m)
-        if neighbours is not None and len(neighbours) and m:
-            neighbours = np.asarray(neighbours, float)
-            order = nearest(neighbours, m)
-            nb[: len(order)] = neighbours[order]
-            if neighbour_plans is not None:
-                nbu[: len(order)] = np.asarray(neighbour_plans, float)[order]
-            given = np.ones(len(neighbours)) if neighbour_trust is None else neighbour_trust
-            trust[: len(order)] = np.asarray(given, float)[order]
-        t0 = time.perf_counter()
-        first_move, infeasible = self._first_move_clearance(nb, u_last)
-        if self.evasive and infeasible != OUT_OF_RANGE:
-            first_move, infeasible = self._evasive_clearance(nb, trust, first_move, u_last), ""
-        params = np.concatenate(
-            [
-                d,
-                d_ref,
-                leader_plan.ravel(),
-                prev_plan.ravel(),
-                u_last,
-                nb.ravel(),
-                nbu.ravel(),
-                first_move,
-                trust,
-                [r_k],
-            ]
+        params, infeasible = self._parameters(
+            d,
+            d_ref,
+            leader_plan,
+            prev_plan,
+            u_last,
+            neighbours,
+            neighbour_plans,
+            neighbour_trust,
+            r_k,
+            neighbour_moves,
         )
         if warm_start is None:
             warm_start = np.vstack([prev_plan[1:], prev_plan[-1:]])
+        params_trust = self._trust_of(params)
         x0 = np.clip(warm_start.ravel(), self._lbx[: 3 * p], self._ubx[: 3 * p])
         if infeasible:  # a failed solve, found without a solver's effort
             plan = x0.reshape(p, 3)
@@ -635,6 +1087,12 @@ class NdmpcProblem:
             duals = (np.asarray(out["lam_x"]).ravel(), np.asarray(out["lam_g"]).ravel())
         plan = xs[: 3 * p].reshape(p, 3)
         slack = float(xs[-1]) if self._has_slack else 0.0
+        clear = xs[3 * p : 3 * p + len(self._keep_slacks)]
+        violation = sum(
+            float(c)
+            for c, (j, keeps, always) in zip(clear, self._keep_slacks, strict=True)
+            if keeps and (always or params_trust[j] > 0)
+        )
         return NdmpcSolution(
             plan=plan,
             prediction=self.predict(d, plan, leader_plan) if prediction is None else prediction,
@@ -643,5 +1101,6 @@ class NdmpcProblem:
             status=status,
             stability_violation=max(slack, 0.0),
             solve_ms=solve_ms,
+            clearance_violation=max(violation, 0.0),
             multipliers=duals if success else None,
         )

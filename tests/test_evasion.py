@@ -10,14 +10,17 @@ from uuvsim.agent.formctrl import FormationController
 from uuvsim.kinematics import displacement, formation_step, unicycle_step
 from uuvsim.scenario import load_scenario, scenario_path
 
-# paper_sect5_mujoco.toml's ND-MPC: v_min = 0.1 (a glider cannot stop), d = 0.3, safety 0.92
+# paper_sect5_mujoco.toml's ND-MPC: v_min = 0.1 (a glider cannot stop), d = 0.3; with (22) as
+# printed (the safety distance 0.92 from where a neighbour is), where gliders need to evade most
 GLIDER = NdmpcSettings.from_scenario(load_scenario(scenario_path("paper_sect5_mujoco")).mpc)
+PAPER = dataclasses.replace(GLIDER, collision="paper")
 STILL = np.zeros((1, 5, 3))  # a stopped vehicle's predicted controls
+STOPPED = np.zeros((1, 2, 3))  # ... and the range of its next move
 
 
 @pytest.fixture(scope="module")
 def problems():
-    off = dataclasses.replace(GLIDER, stability="off")
+    off = dataclasses.replace(PAPER, stability="off")
     return NdmpcProblem(off), NdmpcProblem(off, evasive=True)
 
 
@@ -54,10 +57,30 @@ def test_the_evasive_plan_keeps_what_the_bounds_allow(problems, known):
         assert first >= np.hypot(0.7 - GLIDER.v_min, 0.05) - 1e-6
 
 
+def test_a_stopped_vehicle_inside_the_keep_distance_is_evaded_too():
+    # with the "reachable" constraint a glider keeps clear of a stopped vehicle ahead down to
+    # the keep distance; inside it every admissible first move comes closer: it evades
+    normal = NdmpcProblem(dataclasses.replace(GLIDER, stability="off"))
+    blocker = np.array([[0.28, 0.02, 0.0]])  # just off the bow, to port
+    assert np.hypot(*blocker[0, :2]) < GLIDER.keep_distance
+    args = (np.array([3.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.tile([0.2, 0, 0], (5, 1)))
+    known = dict(neighbour_plans=STILL, neighbour_moves=STOPPED, neighbour_trust=np.ones(1))
+    blocked = normal.solve(*args, u_last=np.array([0.2, 0, 0]), neighbours=blocker, **known)
+    assert blocked.status.startswith("infeasible")
+    controller = FormationController(GLIDER)
+    controller.note_applied(np.array([0.2, 0, 0]))
+    u, plan = controller.step(
+        0, *args, blocker, known["neighbour_plans"], np.ones(1), known["neighbour_moves"]
+    )
+    assert controller.stats.evasions == 1 and controller.stats.failures == 0
+    assert u[0] == pytest.approx(GLIDER.v_min, abs=1e-6)  # the slowest: the least approach
+    assert plan[0, 2] < -0.1  # and it turns away, to starboard
+
+
 def test_dead_ahead_the_evasion_starts_from_a_turn():
     # exactly dead ahead a straight start is a saddle of the clearance: the controller tries
     # turning starts too
-    controller = FormationController(GLIDER)
+    controller = FormationController(PAPER)
     controller.note_applied(np.array([0.2, 0, 0]))
     u, plan = controller.step(
         0,
@@ -90,7 +113,7 @@ def test_the_first_move_does_not_pass_through_a_neighbour_close_ahead(problems):
 
 def test_a_neighbour_with_a_known_plan_too_close_for_d_still_gets_the_least_approach():
     # no move keeps d from it after the first move: the controller evades on the first move alone
-    controller = FormationController(GLIDER)
+    controller = FormationController(PAPER)
     controller.note_applied(np.array([0.2, 0, 0]))
     too_close = np.array([[0.33, 0.02, 0.0]])
     u, _ = controller.step(
@@ -115,7 +138,10 @@ def fly_past_a_stopped_vehicle(controller: FormationController, samples: int = 4
         d = displacement(leader, glider)
         around = np.array([displacement(blocker, glider), d])
         plans = np.stack([np.zeros((p, 3)), np.tile(lead_u, (p, 1))])
-        u, _ = controller.step(0, d, d_ref, np.tile(lead_u, (p, 1)), around, plans)
+        moves = np.stack(
+            [np.zeros((2, 3)), np.stack(controller.settings.next_move_range(lead_u, 1))]
+        )
+        u, _ = controller.step(0, d, d_ref, np.tile(lead_u, (p, 1)), around, plans, None, moves)
         controller.note_applied(u)
         glider, leader = unicycle_step(glider, u), unicycle_step(leader, lead_u)
         closest = min(closest, np.hypot(*(blocker[:2] - glider[:2])))
@@ -123,8 +149,9 @@ def fly_past_a_stopped_vehicle(controller: FormationController, samples: int = 4
     return closest, errors
 
 
-def test_a_glider_goes_round_a_stopped_vehicle_in_its_way():
-    controller = FormationController(GLIDER)
+@pytest.mark.parametrize("settings", [PAPER, GLIDER], ids=["paper", "reachable"])
+def test_a_glider_goes_round_a_stopped_vehicle_in_its_way(settings):
+    controller = FormationController(settings)
     closest, errors = fly_past_a_stopped_vehicle(controller)
     assert closest >= GLIDER.collision_distance - 1e-6
     assert controller.stats.evasions > 0 and controller.stats.failures == 0
@@ -134,7 +161,7 @@ def test_a_glider_goes_round_a_stopped_vehicle_in_its_way():
 
 def test_without_evading_the_glider_flies_its_old_plan_into_it():
     # why the evasive problem exists: (22) fails on the way, the fallback holds course
-    controller = FormationController(GLIDER)
+    controller = FormationController(PAPER)
     controller.evasive = None
     closest, _ = fly_past_a_stopped_vehicle(controller)
     assert closest < GLIDER.collision_distance

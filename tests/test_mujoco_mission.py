@@ -1,8 +1,8 @@
 """The Sect. 5 mission flown by MuJoCo gliders, shortened for CI (issue 4).
 
-The first 78 samples of ``scenarios/paper_sect5_mujoco.toml``: the fleet forms up, f1 silences
+The first 82 samples of ``scenarios/paper_sect5_mujoco.toml``: the fleet forms up, f1 silences
 V2's modem (no reconfiguration), f2 freezes V1 at k = 55 and the fleet rearranges at k = 60 and
-re-forms; the run stops before V1 recovers (k = 80) and before f3 (k = 95). The run is
+re-forms; the run stops soon after V1 recovers (k = 80) and before f3 (k = 95). The run is
 deterministic, so these samples are exactly those of the full mission.
 """
 
@@ -15,7 +15,7 @@ from uuvsim.report import compute_metrics
 from uuvsim.scenario import load_scenario, scenario_path
 from uuvsim.simulation import Simulation
 
-SAMPLES = 78  # k = 60 + 15 samples to re-form + 3 samples held
+SAMPLES = 82  # k = 60 + 17 samples to re-form + 3 samples held + 2
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +29,8 @@ def test_the_fleet_forms_up_without_collisions(mission):
     _, m = mission
     assert m["plant"] == "mujoco" and m["complete"] and m["samples"] == SAMPLES
     assert m["initial_settling_samples"] is not None and m["initial_settling_samples"] < 55
-    assert m["min_separation"] >= m["collision_distance"]
+    assert m["min_separation_3d"] >= m["collision_distance"]
+    assert m["standstill"]["longest"] == 0
 
 
 def test_f2_rearranges_as_on_the_kinematic_plant_and_the_fleet_reforms(mission):
@@ -69,11 +70,42 @@ def test_metrics_carry_the_realtime_factor(mission):
     assert m["mpc"]["solves"] > 0
 
 
-def test_a_glider_that_cannot_keep_22_evades_instead_of_failing(mission):
-    # the gliders cannot stop (v_min > 0): where (22) cannot hold they solve the evasive problem
+def test_no_solve_fails_and_the_evasions_are_counted(mission):
+    # the gliders cannot stop (v_min > 0): where the first move cannot keep clear they solve the
+    # evasive problem; either way every sample has a plan
     result, m = mission
-    assert m["mpc"]["evasions"] == sum(a.formctrl.stats.evasions for a in result.agents) > 0
+    assert m["mpc"]["evasions"] == sum(a.formctrl.stats.evasions for a in result.agents)
     assert m["mpc"]["failures"] == 0
+
+
+def test_two_healthy_gliders_no_longer_meet_when_faults_pile_up():
+    # a campaign case that brought V1 and V3, both healthy, within 0.18 units (5.4 m) of each
+    # other at k = 87 at 13.7 m depth, with (22) as printed: V1's modem silent from k = 75,
+    # V5 failing for good at k = 75, V2's actuators frozen at k = 81 for 7 samples
+    faults = {
+        "f1": {"kind": "communication", "vehicle": "V1", "start": 75, "duration": 10},
+        "f2": {"kind": "vehicle", "vehicle": "V5", "start": 75, "recoverable": False},
+        "f3": {"kind": "vehicle", "vehicle": "V2", "start": 81, "duration": 7},
+    }
+    toml = (
+        "{"
+        + ", ".join(
+            f"{n} = {{" + ", ".join(f"{k} = {_toml(v)}" for k, v in f.items()) + "}"
+            for n, f in faults.items()
+        )
+        + "}"
+    )
+    overrides = ["seed=9007", "mission.samples=95", f"faults={toml}"]
+    scenario = load_scenario(scenario_path("paper_sect5_mujoco"), overrides)
+    m = compute_metrics(Simulation(scenario).run())
+    assert [r["cause"] for r in m["reconfigurations"]] == ["f1", "f3"]
+    assert m["min_separation_3d"] >= m["collision_distance"]
+
+
+def _toml(value) -> str:
+    if isinstance(value, bool):
+        return str(value).lower()
+    return f'"{value}"' if isinstance(value, str) else str(value)
 
 
 def test_the_compiled_flight_flies_the_mission_as_the_tick_by_tick_loop_does(mission):

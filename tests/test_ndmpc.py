@@ -1,5 +1,7 @@
 """The ND-MPC problem of one agent (controllers/ndmpc.py)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -44,8 +46,8 @@ def test_follower_behind_its_slot_speeds_up_within_bounds(settings):
     assert err[-1] < err[0]
 
 
-def test_collision_constraint_keeps_the_first_move_clear(settings):
-    mpc = NdmpcProblem(settings)
+def test_22_as_printed_keeps_the_safety_distance_from_where_the_neighbour_is(settings):
+    mpc = NdmpcProblem(dataclasses.replace(settings, collision="paper"))
     # a stopped vehicle dead ahead at 1.3; going straight at full speed would come within 0.8
     blocker = np.array([[1.3, 0.0, 0.0]])
     sol = mpc.solve(
@@ -60,8 +62,66 @@ def test_collision_constraint_keeps_the_first_move_clear(settings):
     assert after >= settings.safety_distance - 1e-6
 
 
+@pytest.mark.parametrize("seed", range(6))
+def test_the_first_move_keeps_clear_of_all_the_neighbour_can_do_all_along(settings, seed):
+    # the "reachable" constraint checks a few points of the neighbours' moves, inflated by
+    # their spacing: between them, at every fraction of both moves and for every speed the
+    # neighbour may take, the distance must still be the keep distance
+    rng = np.random.default_rng(seed)
+    mpc = NdmpcProblem(settings)
+    u_last = np.array([rng.uniform(0, 0.5), 0.0, rng.uniform(-0.5, 0.5)])
+    nb = np.column_stack(
+        [rng.uniform(-1.2, 1.2, 3), rng.uniform(-1.2, 1.2, 3), rng.uniform(-3, 3, 3)]
+    )
+    nb = nb[np.hypot(nb[:, 0], nb[:, 1]) > 1.0]  # clear of it now: the clamp does not bind
+    moves = np.array([settings.next_move_range(rng.uniform(0, 0.5, 3) * [1, 0, 1], 1)] * len(nb))
+    sol = mpc.solve(
+        np.array([2.5, 0.5, 0.0]),
+        np.zeros(3),
+        np.tile([0.2, 0.0, 0.0], (5, 1)),
+        u_last=u_last,
+        neighbours=nb,
+        neighbour_moves=moves,
+        neighbour_plans=np.zeros((len(nb), 5, 3)),
+    )
+    assert sol.success, sol.status
+    own = sol.plan[0, :2]
+    for pose, (lo, hi) in zip(nb, moves, strict=True):
+        heading = np.array([np.cos(pose[2]), np.sin(pose[2])])
+        for v in np.linspace(lo[0], hi[0], 41):
+            for a in np.linspace(0.0, 1.0, 41):
+                gap = np.hypot(*(pose[:2] + a * v * heading - a * own))
+                assert gap >= settings.keep_distance - 1e-6
+
+
+def test_a_follower_holds_a_slot_its_safety_distance_would_forbid(settings):
+    # a follower a spacing of 1.1 behind a leader moving at 0.2 (the slot spacing the
+    # "reachable" constraint allows is d + margin + v_max = 1.01): with (22) as printed the
+    # first move may not come within d + sqrt(2) v_max = 1.21 of where the leader is, so it
+    # falls back; keeping clear of where the leader can be, it keeps up
+    assert (
+        settings.slot_spacing < 1.1 < dataclasses.replace(settings, collision="paper").slot_spacing
+    )
+    behind = np.array([1.1, 0.0, 0.0])
+    leader = np.tile([0.2, 0.0, 0.0], (5, 1))
+    moves = np.array([settings.next_move_range(np.array([0.2, 0.0, 0.0]), 1)])
+    for collision, keeps_up in (("paper", False), ("reachable", True)):
+        mpc = NdmpcProblem(dataclasses.replace(settings, collision=collision))
+        sol = mpc.solve(
+            behind,
+            behind,
+            leader,
+            u_last=np.array([0.2, 0.0, 0.0]),
+            neighbours=behind[None],
+            neighbour_plans=leader[None],
+            neighbour_moves=moves,
+        )
+        assert sol.success
+        assert (sol.plan[0, 0] > 0.15) == keeps_up, collision
+
+
 def test_stability_bound_is_the_stage_cost_when_predictions_came_true(settings):
-    hard = NdmpcProblem(NdmpcSettings(**{**settings.__dict__, "stability": "hard"}))
+    hard = NdmpcProblem(dataclasses.replace(settings, stability="hard"))
     d_ref = np.array([1.0, -1.0, 0.0])
     leader = np.tile([0.2, 0.0, 0.0], (5, 1))
     d0 = np.array([1.5, -1.2, 0.1])
@@ -82,9 +142,7 @@ def test_a_first_move_that_cannot_keep_22_is_reported_infeasible_without_a_solve
     # v_min > 0: every admissible first move brings a neighbour dead ahead closer, so (22) cannot
     # hold. That is known from the bounds alone; the solve says so at once instead of spending
     # an IPOPT rescue to find it out. A neighbour abeam leaves it feasible.
-    import dataclasses
-
-    moving = dataclasses.replace(settings, v_min=0.1)
+    moving = dataclasses.replace(settings, v_min=0.1, collision="paper")
     mpc = NdmpcProblem(moving)
     args = (np.array([3.0, 0.0, 0.0]), np.zeros(3), np.tile([0.3, 0.0, 0.0], (5, 1)))
     ahead, abeam = np.array([[0.7, 0.0, 0.0]]), np.array([[0.0, 0.7, 0.0]])

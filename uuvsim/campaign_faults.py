@@ -15,7 +15,7 @@ message-loss levels) are new keys with a count or a level; :func:`generate_fault
 in its own block so that adding one does not change the draws of the others.
 
 The result is the scenario's ``[faults]`` table (named ``r1``, ``r2`` ...), which replaces the
-scenario's own faults for that case.
+scenario's own faults for that case (:func:`uuvsim.sweep.case_scenario`).
 """
 
 from __future__ import annotations
@@ -147,20 +147,3 @@ def generate_faults(
             drawn.append(fault)
     drawn.sort(key=lambda f: (f["start"], f["vehicle"]))
     return {f"r{i + 1}": fault for i, fault in enumerate(drawn)}
-
-
-def faults_as_toml(faults: dict[str, dict]) -> str:
-    """The faults as a TOML inline table, the value of a ``faults=...`` override."""
-
-    def value(v):
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, str):
-            return f'"{v}"'
-        return str(v)
-
-    tables = [
-        f"{name} = {{{', '.join(f'{k} = {value(v)}' for k, v in fault.items())}}}"
-        for name, fault in faults.items()
-    ]
-    return "{" + ", ".join(tables) + "}"

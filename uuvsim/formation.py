@@ -93,6 +93,13 @@ class FormationTree:
             stack.extend(self._children[s])
         return out
 
+    def level(self, slot: int) -> int:
+        """Links from the root slot down to ``slot`` (0 for the root)."""
+        level = 0
+        while self.slots[slot].parent != VIRTUAL_LEADER:
+            slot, level = self.slots[slot].parent, level + 1
+        return level
+
     def offset(self, slot: int) -> np.ndarray:
         """Desired (x, y, theta) of ``slot`` in its parent's frame."""
         return np.array(self.slots[slot].offset, dtype=float)

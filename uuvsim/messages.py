@@ -30,25 +30,35 @@ class Prediction:
     k: int
     plan: np.ndarray  # (p, 3), normalised controls
     heard: np.ndarray = field(default_factory=lambda: _READ_ONLY_EMPTY)  # (n,), never written
+    #: with V0 paced by the formation: the sender's lag behind its slot, and from the main
+    #: leader V0's state (s_k, x, y, theta, rate_k)
+    lag: float | None = None
+    v0: tuple[float, float, float, float, float] | None = None
 
     def nbytes(self, bytes_per_float: int) -> int:
         """Size on the wire."""
-        return HEADER_BYTES + self.plan.size * bytes_per_float + len(self.heard)
+        floats = self.plan.size + (self.lag is not None) + (5 if self.v0 is not None else 0)
+        return HEADER_BYTES + floats * bytes_per_float + len(self.heard)
 
 
 @dataclass(frozen=True)
 class FaultFlag:
-    """Broadcast by a vehicle in vehicle fault (VFAULT): it is stopped, and where it is."""
+    """Broadcast by a vehicle in vehicle fault (VFAULT): where it is and how it moves.
+
+    A vehicle whose low-level control failed stops, or (a glider with frozen actuators) glides
+    on; ``move`` is the movement it makes this sample, so that the others plan round it.
+    """
 
     sender: int
     k: int
     since: int  # first sample of the fault
     recoverable: bool
     pose: tuple[float, float, float]
+    move: tuple[float, float, float] | None = None
 
     def nbytes(self, bytes_per_float: int) -> int:
         """Size on the wire."""
-        return HEADER_BYTES + 3 + 3 * bytes_per_float
+        return HEADER_BYTES + 3 + (6 if self.move is not None else 3) * bytes_per_float
 
 
 @dataclass(frozen=True)

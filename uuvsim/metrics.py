@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 SETTLED_FOR = 3  # samples the error must stay within tolerance to count as settled
+STANDSTILL_MOVE = 0.05  # formation units per sample: a vehicle moving less is standing still
+CIRCLE_SAMPLES = 6  # a glider's full turn at w_max = pi/3 a sample: circling nets nothing
 
 
 def settling_samples(
@@ -67,3 +69,86 @@ def solve_time_stats(solve_ms: list[float]) -> dict:
         return {"median_ms": None, "p99_ms": None}
     arr = np.asarray(solve_ms)
     return {"median_ms": float(np.median(arr)), "p99_ms": float(np.percentile(arr, 99))}
+
+
+def standstill(
+    q: np.ndarray,
+    errors: np.ndarray,
+    counts: np.ndarray,
+    leaders: np.ndarray,
+    v0: np.ndarray,
+    tolerance: float,
+    names: list[str],
+    move: float = STANDSTILL_MOVE,
+    window: int = CIRCLE_SAMPLES,
+) -> dict:
+    """Samples in which a healthy vehicle was held still, or in circles, while its slot moved on.
+
+    A vehicle stands still in sample k when it counts (healthy, with a slot), is more than
+    ``tolerance`` from its slot and moves less than ``move`` from k to k + 1 -- or less than
+    ``move`` a sample, net, over the next ``window`` samples (a glider, which cannot stop,
+    circling) -- while its leader (V0 for the main leader) moves at least ``move`` and its error
+    does not fall by ``move`` a sample over the window: what a fleet held in a deadlock by its
+    own collision constraints does. A vehicle that waits for its slot to come to it (it cannot
+    go astern) or keeps formation on a stopped leader (a faulty one, until FTC replaces it p
+    samples later) is not held still.
+
+    Parameters
+    ----------
+    q : ndarray (samples, vehicles, 3)
+        True configurations, formation units.
+    errors : ndarray (samples, vehicles)
+        Formation error of each vehicle.
+    counts : ndarray of bool (samples, vehicles)
+        Which vehicles count (healthy, with a slot).
+    leaders : ndarray of int (samples, vehicles)
+        Each vehicle's leader (1-based; 0: V0; -1: none).
+    v0 : ndarray (samples, 2)
+        V0's position.
+    tolerance : float
+        Formation tolerance.
+    names : list of str
+        Vehicle names.
+    move : float
+        Movement per sample below which a vehicle stands still.
+    window : int
+        Samples over which the net movement and the fall of the error are taken.
+
+    Returns
+    -------
+    dict
+        ``samples`` (samples with at least one vehicle standing still), ``longest`` (the longest
+        run of consecutive samples one vehicle stood still) and ``vehicles`` (their names).
+
+    Examples
+    --------
+    >>> q = np.zeros((4, 1, 3)); q[:, 0, 0] = [0, 0, 0, 1]
+    >>> v0 = np.column_stack([np.arange(4.0), np.zeros(4)])
+    >>> standstill(q, np.array([[1.0], [2], [3], [3]]), np.ones((4, 1), bool),
+    ...            np.zeros((4, 1), int), v0, 0.1, ["V1"])
+    {'samples': 2, 'longest': 2, 'vehicles': ['V1']}
+    """
+    moved = np.hypot(*(q[1:, :, :2] - q[:-1, :, :2]).transpose(2, 0, 1))
+    # what each vehicle's leader moved (V0 for the main leader; none: as if it moved)
+    fleet = np.concatenate([np.hypot(*np.diff(v0, axis=0).T)[:, None], moved], axis=1)
+    lead = leaders[:-1]
+    leader_moved = np.take_along_axis(fleet, np.clip(lead, 0, None), axis=1)
+    leader_moved = np.where(lead >= 0, leader_moved, np.inf)
+    # net movement and fall of the error a sample over the window ahead (shorter at the end)
+    ahead = np.minimum(np.arange(len(q) - 1) + window, len(q) - 1)
+    span = (ahead - np.arange(len(q) - 1))[:, None]
+    net = np.hypot(*(q[ahead, :, :2] - q[:-1, :, :2]).transpose(2, 0, 1)) / span
+    closing = (errors[:-1] - errors[ahead]) / span >= move
+    held = (moved < move) | (net < move)
+    still = counts[:-1] & (errors[:-1] > tolerance) & held & (leader_moved >= move) & ~closing
+    longest = 0
+    for column in still.T:
+        run = 0
+        for flag in column.tolist():
+            run = run + 1 if flag else 0
+            longest = max(longest, run)
+    return {
+        "samples": int(still.any(axis=1).sum()),
+        "longest": longest,
+        "vehicles": [names[i] for i in np.flatnonzero(still.any(axis=0))],
+    }

@@ -32,7 +32,7 @@ def plot_trajectories(result: RunResult, path: Path) -> None:
     names = rec.names
     colors = plt.get_cmap("tab10")(np.arange(len(names)) % 10)
     fig, ax = plt.subplots(figsize=(7.5, 7.5), dpi=120)
-    v0 = np.array([result.plan.virtual_leader.pose(k) for k in range(m)])
+    v0 = rec.v0[:m]
     ax.plot(v0[:, 0], v0[:, 1], "--", color="0.6", lw=1, label="V0 (virtual)")
     for i, name in enumerate(names):
         ax.plot(q[:, i, 0], q[:, i, 1], color=colors[i], lw=1.2, label=name)

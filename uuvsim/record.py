@@ -44,6 +44,8 @@ class RunRecord:
         self.meas_moved = np.full((samples, n, 3), np.nan)  # dead reckoning of k-1 -> k
         self.meas_range_all = None  # (samples, n, n): ranges to every vehicle, when taken
         self.nees = np.full(samples, np.nan)  # NEES of the leader-follower offsets
+        self.v0 = np.full((samples, 3), np.nan)  # V0 as the fleet flew it (paced or fixed)
+        self.v0_delay = np.zeros(samples)  # samples V0 is behind its fixed schedule
         self.nees_dim = np.zeros(samples, dtype=np.int32)  # its dimension (3 per pair)
 
     def add(
@@ -179,6 +181,18 @@ class RunRecord:
                     "sample",
                     self.nees[:m],
                     {"long_name": "NEES of the estimated leader-follower offsets", "units": "1"},
+                ),
+                "v0_x": ("sample", self.v0[:m, 0] * length_m, {"units": "m", "long_name": "V0 x"}),
+                "v0_y": ("sample", self.v0[:m, 1] * length_m, {"units": "m", "long_name": "V0 y"}),
+                "v0_theta": (
+                    "sample",
+                    self.v0[:m, 2],
+                    {"units": "rad", "long_name": "V0 heading, from east, counter-clockwise"},
+                ),
+                "v0_delay": (
+                    "sample",
+                    self.v0_delay[:m] * sample_s,
+                    {"units": "s", "long_name": "how far V0 is behind its fixed schedule"},
                 ),
                 "vehicle": ("vehicle", np.array(self.names, dtype=object)),
                 **({"other": ("other", np.array(self.names, dtype=object))} if extra else {}),

@@ -10,7 +10,7 @@ import numpy as np
 
 from uuvsim.agent.module import AgentStatus
 from uuvsim.formation import graph_matrices
-from uuvsim.metrics import min_separation, settling_samples, solve_time_stats
+from uuvsim.metrics import min_separation, settling_samples, solve_time_stats, standstill
 from uuvsim.simulation import RunResult
 
 log = logging.getLogger(__name__)
@@ -25,6 +25,21 @@ def settling_mask(result: RunResult) -> np.ndarray:
     rec = result.record
     m = rec.samples
     return (rec.fault_state[:m] == AgentStatus.NORMAL) & (rec.leader[:m] > 0)
+
+
+def healthy_mask(result: RunResult) -> np.ndarray:
+    """Vehicles flying formation: healthy or only silent, with a slot (the main leader too)."""
+    rec = result.record
+    m = rec.samples
+    flying = (rec.fault_state[:m] == AgentStatus.NORMAL) | (
+        rec.fault_state[:m] == AgentStatus.COMMUNICATION_FAULT
+    )
+    return flying & (rec.leader[:m] >= 0)
+
+
+def v0_track(result: RunResult) -> np.ndarray:
+    """V0's position at every sample of the run as the fleet flew it (formation units)."""
+    return result.record.v0[: result.record.samples, :2].copy()
 
 
 def compute_metrics(result: RunResult) -> dict:
@@ -96,6 +111,11 @@ def compute_metrics(result: RunResult) -> dict:
         ),
         "initial_settling_samples": settling_samples(errors, mask, 0, tol),
         "max_formation_error_settled": _max_error_after(errors, mask, result),
+        # how far V0 fell behind its fixed schedule (paced V0; 0 on the fixed schedule)
+        "mission_delay_s": float(rec.v0_delay[m - 1] * result.units.sample_s) if m else 0.0,
+        "standstill": standstill(
+            rec.q[:m], errors, healthy_mask(result), rec.leader[:m], v0_track(result), tol, names
+        ),
         "faults": faults,
         "reconfigurations": reconfigs,
         "recoveries": recoveries,
@@ -105,6 +125,7 @@ def compute_metrics(result: RunResult) -> dict:
             "failures": sum(s.failures for s in stats),
             "fallbacks": sum(s.fallbacks for s in stats),
             "evasions": sum(s.evasions for s in stats),
+            "deadlock_breaks": sum(s.deadlock_breaks for s in stats),
             "stability_relaxed": sum(s.stability_relaxed for s in stats),
             **solve_time_stats(solve_ms),
         },

@@ -93,6 +93,12 @@ class V0Path(_Section):
     path: Literal["s_curve", "line"] = "s_curve"
     amplitude: Number = Field(0.0, description="heading swing of the S, rad")
     period: int = Field(121, gt=0, description="samples for one full S")
+    pace: Literal["fixed", "formation"] = Field(
+        "fixed", description="fixed schedule (the paper's) or slowed while the fleet lags"
+    )
+    wait_lag: Number = Field(
+        1.0, gt=0, description="paced: the fleet's lag (formation units) at which V0 waits"
+    )
 
 
 class Mission(_Section):
@@ -154,11 +160,25 @@ class MPC(_Section):
     sigma: Number = Field(ge=0)
     eta: Number = Field(ge=0)
     collision_distance: Number = Field(gt=0, description="d, minimum separation")
-    stability: Literal["soft", "hard", "off"] = "soft"
+    stability: Literal["soft", "hard", "off"] = "hard"
     stability_penalty: Number = Field(1e3, gt=0)
     neighbours: int = Field(4, ge=0, description="nearest vehicles in the collision constraint")
     solver: Literal["ipopt", "sqp"] = "sqp"
     max_iter: int = Field(100, gt=0)
+    collision: Literal["reachable", "paper"] = Field(
+        "reachable",
+        description="the first move keeps d + collision_margin from where each neighbour can "
+        "be (reachable), or d + sqrt(2) max speed from where it is ((22) as printed: paper)",
+    )
+    collision_margin: Number = Field(
+        0.0, ge=0, description="distance kept beyond d for the plant's and the navigation's error"
+    )
+    clearance_penalty: Number | None = Field(
+        None,
+        gt=0,
+        description="weight of the clearance kept beyond the first move, softly; default 1e4 "
+        "(reachable) or 1e2 (paper)",
+    )
 
     @model_validator(mode="after")
     def _limits_ordered(self):

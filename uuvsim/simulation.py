@@ -24,6 +24,7 @@ from uuvsim.agent.formctrl import ndmpc_problems
 from uuvsim.agent.loc import Localization, aekf_settings
 from uuvsim.agent.lowctrl import KinematicLowLevelController
 from uuvsim.agent.module import Agent, AgentConfig, AgentStatus, DropEvent, FtcEvent, Sensed
+from uuvsim.agent.pace import FormationPace
 from uuvsim.agent.surface import SurfaceFunction
 from uuvsim.currents import CurrentField
 from uuvsim.errors import SimulationError
@@ -33,6 +34,7 @@ from uuvsim.faults import FaultInjector
 from uuvsim.formation import VIRTUAL_LEADER, desired_displacement, effective_leader, slot_of
 from uuvsim.kinematics import displacement
 from uuvsim.lan import Lan
+from uuvsim.mission import VirtualLeader
 from uuvsim.plant.kinematic import KinematicPlant
 from uuvsim.record import RunRecord
 from uuvsim.sensors import PerfectSensors, VehicleSensors
@@ -180,6 +182,8 @@ class Simulation:
             escape_speed=sc.escape.speed,
             wan=self.wan,
             at_surface_depth=sc.sensors.gps_depth_m,
+            tolerance=sc.formation.tolerance,
+            pace=self._pace(mpc),
         )
         briefing = self._launch_fixes()
         self.agents = [
@@ -205,7 +209,26 @@ class Simulation:
         self.assignment = dict(self.plan.assignment)
         self.tree = self.plan.tree
         self.v0 = copy.deepcopy(self.plan.virtual_leader)
+        self._v0_keeper = self.plan.assignment.get(self.tree.root) or 1
         self._lowctrl_fleet()  # built now, so compiled in set-up
+
+    def _pace(self, mpc) -> FormationPace | None:
+        """V0's pace law, when the mission asks for V0 paced by the formation."""
+        v0 = self.scenario.mission.v0
+        if v0.pace == "fixed":
+            return None
+        tolerance = self.scenario.formation.tolerance
+        return FormationPace.for_fleet(tolerance, v0.wait_lag, mpc.v_min, mpc.v_max, v0.speed)
+
+    @property
+    def flown_v0(self) -> VirtualLeader:
+        """V0 as the fleet flies it: the main leader's copy when V0 is paced, else the plan's."""
+        if self.agents[0].config.pace is None:
+            return self.v0
+        main = self.assignment.get(self.tree.root)
+        if main is not None:
+            self._v0_keeper = main
+        return self.agents[self._v0_keeper - 1].v0
 
     def _launch_fixes(self) -> np.ndarray:
         """The GPS fixes of the whole fleet at the surface before the dive (COM's briefing)."""
@@ -250,7 +273,7 @@ class Simulation:
             if found is None:
                 continue
             leader, offset = found
-            ql = self.v0.pose(k) if leader == VIRTUAL_LEADER else q[leader - 1]
+            ql = self.flown_v0.pose(k) if leader == VIRTUAL_LEADER else q[leader - 1]
             d = displacement(ql, q[i])
             err[i] = np.linalg.norm(d[:2] - desired_displacement(offset)[:2])
             lead[i] = leader
@@ -327,6 +350,8 @@ class Simulation:
                     *self._localization_record(q, lead),
                 )
                 record.add_readings(k, readings)
+                v0 = self.flown_v0
+                record.v0[k], record.v0_delay[k] = v0.pose(k), v0.delay(k)
                 self._fly_sample(k, fleet_lowctrl, on_tick)
                 self.lan.end_sample(k)
                 if progress is not None:

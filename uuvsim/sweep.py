@@ -1,7 +1,8 @@
-"""Campaigns: many cases of one scenario (grid x seeds x random faults) on a process pool or Dask.
+"""Campaigns: many cases of a scenario (grid x seeds x random fleets and faults) on a pool or Dask.
 
-A *case* is the scenario with a set of ``--set`` overrides: one point of the grid, a seed and, with
-random faults, the faults drawn from that seed (replacing the scenario's own). :func:`run_case`
+A *case* is the scenario with a set of ``--set`` overrides (one point of the grid and a seed) and,
+drawn from that seed, optionally a random fleet (replacing the scenario's formation and vehicles)
+and random faults (replacing its faults). :func:`run_case`
 runs one case and returns its metrics as a flat dict; it never raises, so a case that crashes is a
 row with its error and the campaign goes on. Both backends run the same :func:`run_case` in
 separate worker processes, and a case depends on nothing but its definition, so the per-case
@@ -22,7 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from uuvsim.campaign_faults import RandomFaultSpec, faults_as_toml, generate_faults
+from uuvsim.campaign_faults import RandomFaultSpec, generate_faults
+from uuvsim.campaign_fleets import RandomFleetSpec, bounds_of, generate_fleet
 from uuvsim.errors import UserError
 
 #: Columns that measure this machine rather than the case; left out when comparing backends.
@@ -39,6 +41,7 @@ class Case:
     seed: int
     grid: dict = field(default_factory=dict)
     faults: dict | None = None  #: random faults drawn for this case (None: the scenario's own)
+    fleet: dict | None = None  #: random fleet drawn for this case (None: the scenario's own)
 
 
 def split_values(text: str) -> list[str]:
@@ -79,15 +82,18 @@ def build_cases(
     seeds: int = 1,
     random_faults: RandomFaultSpec | None = None,
     overrides: Iterable[str] = (),
+    random_fleets: RandomFleetSpec | None = None,
 ) -> list[Case]:
     """Every combination of the grid with seeds ``base, base + 1, ...`` (the scenario's seed).
 
-    With ``random_faults`` each case's faults are drawn from its seed (and its grid point does not
-    change them, so the grid compares like with like).
+    With ``random_fleets`` and ``random_faults`` each case's fleet and faults are drawn from its
+    seed (its grid point does not change them, so the grid compares like with like); the faults
+    fall on any vehicle of the case's fleet, the main leader included.
     """
     from uuvsim.scenario import load_scenario
 
     base = load_scenario(scenario, list(overrides))
+    bounds = bounds_of(base) if random_fleets is not None else None
     grid = grid or {}
     keys = list(grid)
     cases = []
@@ -98,12 +104,11 @@ def build_cases(
                 f"{k}={v}" for k, v in zip(keys, point, strict=True)
             ]
             case_overrides.append(f"seed={seed}")
+            fleet = None if bounds is None else generate_fleet(random_fleets, bounds, seed)
+            names = base.vehicle_names if fleet is None else [v["name"] for v in fleet["vehicles"]]
             faults = None
             if random_faults is not None:
-                faults = generate_faults(
-                    random_faults, base.vehicle_names, base.mission.samples, seed
-                )
-                case_overrides.append(f"faults={faults_as_toml(faults)}")
+                faults = generate_faults(random_faults, names, base.mission.samples, seed)
             cases.append(
                 Case(
                     len(cases),
@@ -112,9 +117,28 @@ def build_cases(
                     seed,
                     dict(zip(keys, point, strict=True)),
                     faults,
+                    fleet,
                 )
             )
     return cases
+
+
+def case_scenario(case: Case):
+    """The validated scenario of ``case``: its overrides, then its drawn fleet and faults."""
+    from uuvsim.scenario import load_scenario, scenario_from_dict
+
+    scenario = load_scenario(case.scenario, list(case.overrides))
+    if case.fleet is None and case.faults is None:
+        return scenario
+    data = scenario.model_dump()
+    if case.fleet is not None:
+        first = data["vehicles"][0]  # every vehicle is of the base fleet's first one's model
+        common = {"model": first["model"], "depth_m": first["depth_m"]}
+        data["formation"]["slots"] = case.fleet["slots"]
+        data["vehicles"] = [{**common, **v} for v in case.fleet["vehicles"]]
+    if case.faults is not None:
+        data["faults"] = case.faults
+    return scenario_from_dict(data, f"{scenario.source} (case {case.index}, seed {case.seed})")
 
 
 def run_case(case: Case) -> dict:
@@ -123,15 +147,17 @@ def run_case(case: Case) -> dict:
 
     row = {"case": case.index, "seed": case.seed, **{f"grid.{k}": v for k, v in case.grid.items()}}
     row["faults"] = json.dumps(case.faults, sort_keys=True) if case.faults is not None else ""
+    if case.fleet is not None:
+        row["fleet_shape"] = case.fleet["shape"]
+        row["fleet_size"] = len(case.fleet["vehicles"])
+        row["fleet"] = json.dumps(case.fleet["slots"])
     row["worker"] = os.getpid()
     t0 = time.perf_counter()
     try:
         from uuvsim.report import compute_metrics
-        from uuvsim.scenario import load_scenario
         from uuvsim.simulation import Simulation
 
-        scenario = load_scenario(case.scenario, list(case.overrides))
-        result = Simulation(scenario).run()
+        result = Simulation(case_scenario(case)).run()
         row.update(case_metrics(compute_metrics(result)))
         row["status"] = "ok" if result.interrupted is None else "stopped"
         row["error"] = result.interrupted or ""
@@ -148,6 +174,7 @@ def case_metrics(m: dict) -> dict:
     recs = m.get("reconfigurations", [])
     settling = [r["settling_samples"] for r in recs]
     mpc = m.get("mpc", {})
+    still = m.get("standstill") or {}
     return {
         "samples": m["samples"],
         "complete": m.get("complete"),
@@ -163,9 +190,14 @@ def case_metrics(m: dict) -> dict:
         "settling": json.dumps(settling),
         "agreed": all(r.get("agreed", True) for r in recs),
         "drops": len(m.get("drops", [])),
+        "mission_delay_s": m.get("mission_delay_s", 0.0),
+        "standstill_samples": still.get("samples", 0),
+        "standstill_longest": still.get("longest", 0),
         "mpc_solves": mpc.get("solves"),
         "mpc_failures": mpc.get("failures"),
         "mpc_fallbacks": mpc.get("fallbacks"),
+        "mpc_evasions": mpc.get("evasions"),
+        "mpc_deadlock_breaks": mpc.get("deadlock_breaks"),
         "mpc_median_ms": mpc.get("median_ms"),
         "mpc_p99_ms": mpc.get("p99_ms"),
     }
@@ -251,6 +283,9 @@ def _result_or_error(future, case: Case) -> dict:
         }
 
 
+REFORM_WITHIN = (20, 25, 30)  #: samples: the re-formation deadlines the summary counts against
+
+
 def summarize(rows: list[dict]) -> dict:
     """Success rates, re-formation rate and the distributions of a campaign's results."""
     ok = [r for r in rows if r.get("status") == "ok"]
@@ -292,6 +327,11 @@ def summarize(rows: list[dict]) -> dict:
         ),
         "reconfigurations": recs,
         "reformation_rate": reformed / recs if recs else None,
+        # the share of the reconfigurations re-formed within 20, 25, 30 samples
+        "reformed_within": {
+            str(n): (sum(x <= n for x in settle) / recs if recs else None) for n in REFORM_WITHIN
+        },
+        "mission_delay_s": dist([r.get("mission_delay_s") or 0.0 for r in ok]),
         "settling_samples": dist(settle),
         "initial_settling_samples": dist([s for s in initial if s is not None]),
         "initial_formation_reached": sum(s is not None for s in initial),
@@ -299,6 +339,10 @@ def summarize(rows: list[dict]) -> dict:
         "min_separation_3d": dist(seps_3d),
         "solver_failures": sum(r["mpc_failures"] or 0 for r in ok),
         "cases_with_solver_failures": sum(bool(r["mpc_failures"]) for r in ok),
+        "standstill_cases": sum(bool(r["standstill_samples"]) for r in ok),
+        "standstill_cases_over_5": sum(r["standstill_longest"] > 5 for r in ok),
+        "standstill_longest": max((r["standstill_longest"] for r in ok), default=0),
+        "deadlock_breaks": sum(r["mpc_deadlock_breaks"] or 0 for r in ok),
         "disagreements": sum(not r["agreed"] for r in ok),
         "error_messages": sorted({r.get("error", "") for r in rows if r.get("status") != "ok"}),
     }

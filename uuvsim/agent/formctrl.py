@@ -12,10 +12,12 @@ fails it solves the evasive problem instead (:class:`controllers.ndmpc.NdmpcProb
 distance kept, hard, from every neighbour with a known plan over the horizon; if no such plan
 exists, the least approach on the first move alone, which always has one. Evasions are counted.
 
-A solve can fail (IPOPT gives up, or no plan meets the collision constraints). The agent then
-applies the next control of its previous plan, shifted by one sample: that plan met every bound and
-increment bound when it was computed, so the fallback stays within them. With no previous plan it
-brakes at the increment bounds. Failures and fallbacks are counted.
+A solve can fail (IPOPT gives up, or no plan meets the collision constraints). A vehicle that can
+stop then brakes at its increment bounds: every neighbour keeps clear of all its next move can be,
+stopping included, so braking is safe without a plan. With (22) as printed (``collision =
+"paper"``), or for a vehicle that cannot stop, it applies the next control of its previous plan,
+shifted by one sample: that plan met every bound and increment bound when it was computed, so the
+fallback stays within them; with no previous plan it brakes. Failures and fallbacks are counted.
 """
 
 from __future__ import annotations
@@ -29,9 +31,11 @@ import numpy as np
 from controllers.ndmpc import NO_STABILITY_BOUND, NdmpcProblem, NdmpcSettings, NdmpcSolution
 
 STABILITY_SLACK_TOL = 1e-6  # slack above which the soft stability constraint counts as relaxed
+CLEARANCE_TOL = 1e-6  # a plan falling this short of the keep distance (squared) runs into one
 STUCK_SPEED = 0.05  # fraction of v_max below which a vehicle far from its slot counts as stuck
 STUCK_ERROR = 0.5  # formation units from the slot beyond which a stopped vehicle is stuck
-MULTISTART_GAIN = 0.9  # another start replaces the first only if it costs 10 % less
+
+MULTISTART_GAIN = 0.98  # another start replaces the first only if it costs 2 % less
 
 
 @dataclass
@@ -43,6 +47,7 @@ class FormctrlStats:
     fallbacks: int = 0
     stability_relaxed: int = 0
     evasions: int = 0  #: samples (22) could not hold, solved with the evasive problem
+    deadlock_breaks: int = 0  #: samples a vehicle found boxed in was given way to
     solve_ms: list[float] = field(default_factory=list)
 
 
@@ -53,13 +58,15 @@ def ndmpc_problems(settings: NdmpcSettings) -> tuple:
     -------
     relaxed, constrained, evasive : NdmpcProblem, NdmpcProblem or None, NdmpcProblem or None
         Without the stability constraint (20); with it (None when ``settings.stability`` is
-        "off"); the evasive problem (None for a vehicle that can stop).
+        "off"); the evasive problem (with (22) as printed, None for a vehicle that can stop:
+        (22) can always be kept by stopping).
     """
     off = dataclasses.replace(settings, stability="off")
+    evades = settings.collision == "reachable" or not settings.can_stop
     return (
         NdmpcProblem(off),
         NdmpcProblem(settings) if settings.stability != "off" else None,
-        None if settings.can_stop else NdmpcProblem(off, evasive=True),
+        NdmpcProblem(off, evasive=True) if evades else None,
     )
 
 
@@ -112,6 +119,7 @@ class FormationController:
         neighbours: np.ndarray,
         neighbour_plans: np.ndarray | None = None,
         neighbour_trust: np.ndarray | None = None,
+        neighbour_moves: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray]:
         """Compute the control for this sample.
 
@@ -134,24 +142,28 @@ class FormationController:
                 d, d_ref, self.u_last, self.u_before_last, self.plan, self._prediction, leader_plan
             )
         self._context = context
-        sol = self._solve(d, d_ref, leader_plan, r_k, neighbours, neighbour_plans, neighbour_trust)
+        known = self._known(neighbours, neighbour_plans, neighbour_trust, neighbour_moves)
+        sol = self._solve(d, d_ref, leader_plan, r_k, known)
         self.stats.solves += 1
         if self.evasive is not None and not sol.success:
-            sol = self._evade(d, d_ref, leader_plan, neighbours, neighbour_plans, neighbour_trust)
+            sol = self._evade(d, d_ref, leader_plan, known)
         if sol.success and np.all(np.isfinite(sol.plan)):
             self.plan, self._prediction, self._stable_ok = sol.plan, sol.prediction, True
             return sol.plan[0].copy(), sol.plan.copy()
         self.stats.failures += 1
         self.stats.fallbacks += 1
         self._stable_ok = False
-        if self.plan is not None:
+        s = self.settings
+        if self.plan is not None and not (s.can_stop and s.collision == "reachable"):
             self.plan = np.vstack([self.plan[1:], self.plan[-1:]])
         else:
-            self.plan = np.tile(self._brake(), (self.p, 1))
+            # every neighbour keeps clear of all this vehicle's next move can be, stopping
+            # included: braking is the move that needs no plan to be safe
+            self.plan = self._braking_plan()
         self._prediction = None
         return self.plan[0].copy(), self.plan.copy()
 
-    def _known(self, neighbours, neighbour_plans, neighbour_trust) -> dict:
+    def _known(self, neighbours, neighbour_plans, neighbour_trust, neighbour_moves) -> dict:
         """What every solve of this sample is given besides the displacements."""
         return dict(
             prev_plan=self.plan,
@@ -159,25 +171,32 @@ class FormationController:
             neighbours=neighbours,
             neighbour_plans=neighbour_plans,
             neighbour_trust=neighbour_trust,
+            neighbour_moves=neighbour_moves,
         )
 
-    def _solve(
-        self, d, d_ref, leader_plan, r_k, neighbours, neighbour_plans, neighbour_trust
-    ) -> NdmpcSolution:
-        kwargs = self._known(neighbours, neighbour_plans, neighbour_trust)
-        if self.mode == "soft" and r_k != NO_STABILITY_BOUND:
-            sol = self._warm_solve(self.constrained, d, d_ref, leader_plan, r_k=r_k, **kwargs)
+    def _solve(self, d, d_ref, leader_plan, r_k, kwargs: dict) -> NdmpcSolution:
+        # soft (20): the problem with its penalty; otherwise the relaxed optimum first (if it
+        # already meets a hard (20) it is the constrained optimum too)
+        soft = self.mode == "soft" and r_k != NO_STABILITY_BOUND
+        problem = self.constrained if soft else self.relaxed
+        if soft:
+            kwargs = {**kwargs, "r_k": r_k}
+        sol = self._warm_solve(problem, d, d_ref, leader_plan, **kwargs)
+        elapsed = sol.solve_ms
+        starts = self._plain_starts(d, d_ref)
+        stuck = self._stuck(d, d_ref)
+        if stuck or sol.clearance_violation > CLEARANCE_TOL:
+            # held still, or a plan that runs into a neighbour: the other ways round it too
+            starts += [self._turning_guess(-1.0), self._turning_guess(1.0)]
+        sol, extra = self._multistart(problem, sol, starts, d, d_ref, leader_plan, kwargs, stuck)
+        if extra:
+            self._duals[id(problem)] = sol.multipliers  # those of the plan kept
+            elapsed += extra
+        if soft:
             if sol.stability_violation > STABILITY_SLACK_TOL:
                 self.stats.stability_relaxed += 1
-            self.stats.solve_ms.append(sol.solve_ms)
+            self.stats.solve_ms.append(elapsed)
             return sol
-        # The relaxed optimum first: if it already meets (20) it is the constrained optimum too.
-        sol = self._warm_solve(self.relaxed, d, d_ref, leader_plan, **kwargs)
-        elapsed = sol.solve_ms
-        if self._stuck(d, d_ref):
-            sol, extra = self._multistart(sol, d, d_ref, leader_plan, kwargs)
-            self._duals[id(self.relaxed)] = sol.multipliers  # those of the plan kept
-            elapsed += extra
         if self.mode == "hard" and r_k != NO_STABILITY_BOUND and sol.success:
             prev = self.plan
             if self.constrained.terminal_stage(sol.plan, d, d_ref, leader_plan, prev) > r_k:
@@ -197,7 +216,7 @@ class FormationController:
         self.stats.solve_ms.append(elapsed)
         return sol
 
-    def _evade(self, d, d_ref, leader_plan, neighbours, neighbour_plans, neighbour_trust):
+    def _evade(self, d, d_ref, leader_plan, kwargs: dict):
         """Solve the evasive problem, for a sample where the ND-MPC found no plan.
 
         From the shifted plan first; if that fails, from plans that turn away to either side
@@ -205,14 +224,14 @@ class FormationController:
         if that fails too (a neighbour with a known plan too close to keep d from), with no
         neighbour's plan trusted: the least approach on the first move alone.
         """
-        kwargs = self._known(neighbours, neighbour_plans, neighbour_trust)
         sol = self.evasive.solve(d, d_ref, leader_plan, **kwargs)
         if sol.status.startswith("infeasible"):  # from the bounds: no first move to look for
             return sol
         self.stats.evasions += 1
         elapsed = sol.solve_ms
+        neighbours, trusted = kwargs["neighbours"], kwargs["neighbour_trust"]
         untrusted = None if neighbours is None else np.zeros(len(neighbours))
-        for side, trust in ((-1.0, neighbour_trust), (1.0, neighbour_trust), (1.0, untrusted)):
+        for side, trust in ((-1.0, trusted), (1.0, trusted), (1.0, untrusted)):
             if sol.success:
                 break
             start = {"warm_start": self._turning_guess(side), "neighbour_trust": trust}
@@ -233,21 +252,61 @@ class FormationController:
         slow = self.u_last[0] <= s.v_min + STUCK_SPEED * (s.v_max - s.v_min)
         return bool(slow and np.hypot(*(d[:2] - d_ref[:2])) > STUCK_ERROR)
 
-    def _multistart(self, sol, d, d_ref, leader_plan, kwargs):
-        """Solve again from plans that turn away to either side first; keep the cheapest.
+    def _plain_starts(self, d, d_ref) -> list[np.ndarray]:
+        """Plans to judge a solution by: braking (if the vehicle can stop), going to its slot."""
+        starts = [self._slot_guess(d, d_ref)]
+        if self.settings.can_stop:
+            starts.insert(0, self._braking_plan())
+        return starts
 
-        Two vehicles that block each other are a local minimum of the non-convex collision
-        constraints that a warm start from the (stopped) previous plan does not leave.
+    def _multistart(self, problem, sol, starts, d, d_ref, leader_plan, kwargs, every=False):
+        """Solve again from other starts where they promise a clearly cheaper plan.
+
+        From ``every`` start for a vehicle stopped far from its slot.
+        A warm start from the previous plan can sit in the wrong basin of the non-convex
+        problem: a plan made before a neighbour stopped, two vehicles that block each other,
+        a slot abeam or astern, which a unicycle reaches only by turning first. Each start's
+        merit (its cost, its slacks at their least, its violations weighted) is evaluated
+        without a solve; the problem is solved again only from starts whose merit beats the
+        solution (a start that turns first is a poor plan and may still lead to the best
+        one: a stopped vehicle tries them all), and a plan replaces it only if it costs clearly
+        less (near-equal local minima must not flip on rounding).
         """
         elapsed = 0.0
-        for side in (-1.0, 1.0):
-            guess = self._turning_guess(side)
-            other = self.relaxed.solve(d, d_ref, leader_plan, warm_start=guess, **kwargs)
+        t0 = time.perf_counter()
+        merit = problem.merits(starts, d, d_ref, leader_plan, **kwargs)
+        elapsed += 1e3 * (time.perf_counter() - t0)
+        for i in np.argsort(merit):
+            if sol.success and merit[i] >= MULTISTART_GAIN * sol.cost and not every:
+                break
+            other = problem.solve(d, d_ref, leader_plan, warm_start=starts[i], **kwargs)
             elapsed += other.solve_ms
-            # a clear improvement only: near-equal local minima must not flip on rounding
             if other.success and (not sol.success or other.cost < MULTISTART_GAIN * sol.cost):
                 sol = other
         return sol, elapsed
+
+    def _slot_guess(self, d: np.ndarray, d_ref: np.ndarray) -> np.ndarray:
+        """A plan that turns toward the slot as fast as the bounds allow, then goes to it.
+
+        The slot is where the leader, seen at ``d``, would be seen at ``d_ref``: the leader's
+        position less the desired displacement turned into the leader's heading.
+        """
+        s, p = self.settings, self.p
+        c, sn = np.cos(d[2] - d_ref[2]), np.sin(d[2] - d_ref[2])
+        target = d[:2] - np.array([c * d_ref[0] - sn * d_ref[1], sn * d_ref[0] + c * d_ref[1]])
+        bearing, distance = float(np.arctan2(target[1], target[0])), float(np.hypot(*target))
+        guess, heading = [], 0.0
+        v, w = float(self.u_last[0]), float(self.u_last[2])
+        for _ in range(p):
+            turn = min(max(bearing - heading, -s.w_max), s.w_max)
+            w = min(max(turn, w - s.dw_max), w + s.dw_max)
+            aligned = abs(bearing - heading) < np.pi / 6
+            goal = min(s.v_max, distance) if aligned else s.v_min
+            v = min(max(goal, s.v_min, v - s.dv_max), s.v_max, v + s.dv_max)
+            guess.append([v, 0.0, w])
+            distance -= v if aligned else 0.0
+            heading += w
+        return np.array(guess)
 
     def _turning_guess(self, side: float) -> np.ndarray:
         """A plan turning to ``side`` (+1 left) as hard as the bounds allow, then going on.
@@ -262,9 +321,16 @@ class FormationController:
             guess[h] = [s.v_min, 0.0, w]
         return guess
 
-    def _brake(self) -> np.ndarray:
-        """Slow down and stop turning as fast as the increment bounds allow."""
+    def _braking_plan(self) -> np.ndarray:
+        """Slow down and stop turning as fast as the increment bounds allow, over the horizon."""
         s = self.settings
-        target = np.clip(np.zeros(3), s.lower, s.upper)
-        step = np.clip(target - self.u_last, -s.max_increment, s.max_increment)
-        return np.clip(self.u_last + step, s.lower, s.upper)
+        lower, upper, step = s.lower.tolist(), s.upper.tolist(), s.max_increment.tolist()
+        target = [min(max(0.0, a), b) for a, b in zip(lower, upper, strict=True)]
+        plan, u = [], self.u_last.tolist()
+        for _ in range(self.p):
+            u = [
+                min(max(x + min(max(t - x, -d), d), a), b)
+                for x, t, d, a, b in zip(u, target, step, lower, upper, strict=True)
+            ]
+            plan.append(u)
+        return np.array(plan)

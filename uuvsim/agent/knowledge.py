@@ -29,6 +29,8 @@ class VehicleFaultView:
     since: int
     recoverable: bool
     handled: bool = False  # FTC has already reassigned the vehicle
+    move: tuple[float, float, float] | None = None  # the movement it last said it makes
+    k: int = -1  # the sample of its last flag
 
 
 @dataclass
@@ -92,7 +94,10 @@ class FleetKnowledge:
             elif isinstance(msg, FaultFlag):
                 view = self.vehicle_faults.get(msg.sender)
                 if view is None or view.since != msg.since:
-                    self.vehicle_faults[msg.sender] = VehicleFaultView(msg.since, msg.recoverable)
+                    view = VehicleFaultView(msg.since, msg.recoverable)
+                    self.vehicle_faults[msg.sender] = view
+                if msg.k >= view.k:
+                    view.move, view.k = msg.move, msg.k
             elif isinstance(msg, EscapeStatus):
                 self.escaping[msg.sender] = msg
                 if msg.clear:
@@ -131,13 +136,32 @@ class FleetKnowledge:
         msg = self.plans.get(vehicle)
         return msg is not None and k - msg.k <= delay
 
+    def last_control(self, vehicle: int, k: int) -> tuple[np.ndarray | None, int]:
+        """The last control ``vehicle`` is known to have applied, and how many samples ago.
+
+        From its fault flag (age 0: a vehicle in fault goes on making the movement it reports,
+        as it has no control left), its escape status or its broadcast plan (whose first
+        control is the one it applied); None if nothing was heard.
+        """
+        fault = self.vehicle_faults.get(vehicle)
+        if fault is not None and fault.move is not None:
+            return np.array(fault.move, dtype=float), 0
+        escape = self.escaping.get(vehicle)
+        if escape is not None and escape.move is not None:
+            return np.array(escape.move, dtype=float), k - escape.k
+        msg = self.plans.get(vehicle)
+        if msg is None or fault is not None:
+            return None, 0
+        return np.asarray(msg.plan[0], dtype=float), k - msg.k
+
     def predicted_controls(self, vehicle: int, k: int) -> np.ndarray:
         """The controls ``vehicle`` is predicted to apply at k ... k+p-1.
 
         From its last broadcast prediction, shifted to sample k (the paper: during a short
         silence the last prediction is used); beyond its end the vehicle is assumed to hold its
         last speed on a straight course. A vehicle executing ESCAPE moves as it last broadcast;
-        another in vehicle fault is stopped; nothing heard yet means no motion is assumed.
+        another in vehicle fault as its fault flag says (stopped, or gliding on); nothing heard
+        yet means no motion is assumed.
         """
         p = self.horizon
         escape = self.escaping.get(vehicle)
@@ -148,7 +172,12 @@ class FleetKnowledge:
             if k == escape.k:
                 out[0] = escape.move
             return out
-        if vehicle in self.vehicle_faults or vehicle not in self.plans:
+        fault = self.vehicle_faults.get(vehicle)
+        if fault is not None:
+            if fault.move is None:
+                return np.zeros((p, 3))
+            return np.tile(np.array(fault.move, dtype=float), (p, 1))
+        if vehicle not in self.plans:
             return np.zeros((p, 3))
         msg = self.plans[vehicle]
         shift = max(k - msg.k, 0)

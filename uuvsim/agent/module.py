@@ -19,8 +19,10 @@ from controllers.ndmpc import NdmpcProblem, NdmpcSettings, nearest
 from uuvsim.agent.cfault import CommFaultDetector
 from uuvsim.agent.escape import EscapeManoeuvre
 from uuvsim.agent.formctrl import FormationController
+from uuvsim.agent.giveway import STILL, GiveWay, room_reference
 from uuvsim.agent.knowledge import FleetKnowledge
 from uuvsim.agent.loc import Localization
+from uuvsim.agent.pace import FRESH_SAMPLES, FormationPace, along_track_lag
 from uuvsim.agent.surface import SurfaceFunction
 from uuvsim.agent.vfault import VehicleFaultDetector
 from uuvsim.formation import (
@@ -44,6 +46,10 @@ from uuvsim.mission import VirtualLeader
 from uuvsim.sensors import Readings
 
 TASK_LEAD_SAMPLES = 3  # a TASK change relayed at k takes effect at k + this, on every vehicle
+#: Weight of the clearance from a neighbour's path when its plan is stale, relative to a fresh
+#: one's (the "reachable" collision constraint)
+STALE_WEIGHT = 0.3
+STOPPED = 0.02  #: a neighbour whose last move was below this fraction of the top speed stands
 
 
 class AgentStatus(IntEnum):
@@ -123,6 +129,8 @@ class AgentConfig:
     escape_speed: float | None = None
     wan: object | None = None  # the surface radio link (WANCOM), if any
     at_surface_depth: float = 0.5  # m
+    tolerance: float = 0.1  #: the formation tolerance, formation units
+    pace: FormationPace | None = None  #: V0 paced by the formation; None: its fixed schedule
     extra: dict = field(default_factory=dict)
 
 
@@ -171,6 +179,15 @@ class Agent:
         self.config = config
         self.p = config.mpc.horizon
         self.formctrl = FormationController(config.mpc, config.problems)
+        mpc = config.mpc
+        self.giveway = (
+            GiveWay(config.tolerance, mpc.plan_clearances[-1][0], mpc.max_speed)
+            if mpc.collision == "reachable"
+            else None
+        )
+        self._error = 0.0  # the last formation error FORMCTRL saw, for GiveWay
+        self._lag: float | None = None  # the last lag behind its slot, for V0's pace
+        self._crowded = False
         self.lowctrl = lowctrl
         self.escape = EscapeManoeuvre(config.mpc, config.escape_clear_distance, config.escape_speed)
         self.loc = localization
@@ -207,6 +224,7 @@ class Agent:
         in_vehicle_fault = self.vfault.update(k, healthy, recoverable)
         events += self._ftc(k)
         self._apply_mission_updates(k)
+        self._pace_v0(k)
         messages: list[Message] = []
         nav = self._localize(k, sensed, messages)
         depth_target = self._surface(k, sensed.readings, messages)
@@ -226,8 +244,6 @@ class Agent:
             self.status = AgentStatus.VEHICLE_FAULT
             self.formctrl.forget_plan()
             setpoint = np.zeros(3)
-            pose = tuple(float(x) for x in nav[0])
-            messages.append(FaultFlag(self.index, k, self.vfault.since, recoverable, pose))
         else:
             self.status = (
                 AgentStatus.COMMUNICATION_FAULT if not self.modem_ok else AgentStatus.NORMAL
@@ -235,9 +251,16 @@ class Agent:
             setpoint, plan = self._formctrl(k, nav)
         applied = self.lowctrl.set_setpoint(setpoint, depth_target, emergency)
         self.formctrl.note_applied(applied)
+        if self.giveway is not None:
+            flying = self.status in (AgentStatus.NORMAL, AgentStatus.COMMUNICATION_FAULT)
+            self.giveway.note(applied, self._error if flying else 0.0, self._crowded)
+        if self.status == AgentStatus.VEHICLE_FAULT:
+            # where it is and the movement it makes (stopped, or a glider gliding on)
+            pose, move = tuple(float(x) for x in nav[0]), tuple(float(x) for x in applied)
+            messages.append(FaultFlag(self.index, k, self.vfault.since, recoverable, pose, move))
         if self.status in (AgentStatus.NORMAL, AgentStatus.COMMUNICATION_FAULT):
             plan = broadcast_plan(plan, applied, depth_target)
-            messages.append(Prediction(self.index, k, plan, self.knowledge.heard_vector()))
+            messages.append(self._prediction(k, plan))
         if self.status == AgentStatus.ESCAPING:
             # the move it really makes (a glider's emergency ascent does not steer), sent after
             # LOWCTRL has said what that is
@@ -247,6 +270,35 @@ class Agent:
             messages.append(self.loc.measurement(k, self.index, sensed.readings, applied))
         fleet = nav[2] if nav[2] is not None else None
         return AgentOutput(setpoint, applied, depth_target, messages, events, fleet)
+
+    def _prediction(self, k: int, plan: np.ndarray) -> Prediction:
+        heard = self.knowledge.heard_vector()
+        if self.config.pace is None:
+            return Prediction(self.index, k, plan, heard)
+        v0 = self.v0.state(k) if self.is_main_leader else None
+        return Prediction(self.index, k, plan, heard, lag=self._lag, v0=v0)
+
+    # -- V0's pace ----------------------------------------------------------------------------
+    def _pace_v0(self, k: int) -> None:
+        """Paced V0: the main leader sets its rate from the lags heard, the others adopt its V0."""
+        pace = self.config.pace
+        if pace is None:
+            return
+        if self.is_main_leader:
+            fresh = [
+                msg.lag
+                for j, msg in self.knowledge.plans.items()
+                if msg.lag is not None
+                and k - msg.k <= FRESH_SAMPLES
+                and j not in self.knowledge.vehicle_faults
+                and slot_of(self.assignment, j) is not None
+            ]
+            self.v0.pace(k, pace.rate(fresh))
+            return
+        main = self.assignment.get(self.tree.root)
+        msg = self.knowledge.plans.get(main) if main is not None else None
+        if msg is not None and msg.v0 is not None and msg.k < k:
+            self.v0.adopt(msg.k, msg.v0, k)
 
     # -- LOC, SURFACE, WANCOM -----------------------------------------------------------------
     def _localize(self, k: int, sensed: Sensed, messages: list[Message]):
@@ -375,6 +427,88 @@ class Agent:
             ]
         )
 
+    def _give_way(self, k, d, d_ref, others, neighbours) -> np.ndarray:
+        """The desired displacement for FORMCTRL: the slot's, or a point to make room at."""
+        gw = self.giveway
+        dist = np.hypot(neighbours[:, 0], neighbours[:, 1]) if len(neighbours) else np.zeros(0)
+        near = np.flatnonzero(dist < gw.comfort)
+        self._crowded = bool(len(near))
+        own = self._rank(self.index)
+
+        def held(j: int) -> bool:
+            last, _ = self.knowledge.last_control(j, k)
+            rank = self._rank(j)
+            if last is None or rank is None or own is None or j in self.knowledge.vehicle_faults:
+                return False
+            return rank > own and np.hypot(last[0], last[1]) < STILL * gw.top_speed
+
+        lower_held = any(held(others[i]) for i in near)
+        target = gw.room(neighbours[near, :2], lower_held)
+        self.formctrl.stats.deadlock_breaks = gw.breaks
+        return d_ref if target is None else room_reference(d, target)
+
+    def _predicted_path(self, vehicle: int, k: int) -> np.ndarray:
+        """A neighbour's predicted controls over the horizon, for the collision constraints.
+
+        Its broadcast plan; with the "reachable" constraint, a vehicle that stood still last
+        sample is taken to stay still (a plan that says it will move may be one it cannot
+        carry out: a vehicle that is itself held up).
+        """
+        plan = self.knowledge.predicted_controls(vehicle, k)
+        settings = self.formctrl.settings
+        if settings.collision == "reachable":
+            last, _ = self.knowledge.last_control(vehicle, k)
+            if last is not None and abs(last[0]) + abs(last[1]) <= STOPPED * settings.max_speed:
+                return np.zeros_like(plan)
+        return plan
+
+    def _neighbour_terms(self, k: int, others: list[int]) -> tuple[np.ndarray, np.ndarray]:
+        """Per neighbour: the weight of its predicted path beyond the first move, and its moves.
+
+        With (22) as printed, 1 for a fresh plan and 0 for a stale one, and every move the
+        bounds allow. With the "reachable" constraint, the ranges of their next moves (none for
+        a neighbour that gives way to this vehicle: it keeps clear of all this one does), and
+        a neighbour that gives way is not planned round: it plans round this one (prioritised
+        planning: of two vehicles the lower-ranked keeps clear of the other's path, the other
+        only of where it is). A stale plan is planned round, lightly: its path is a guess, but
+        ignoring it lets a plan run into a silent vehicle faster than it can brake.
+        """
+        settings = self.formctrl.settings
+        fresh = np.array(
+            [self.knowledge.prediction_is_fresh(j, k, self.config.lan_delay) for j in others],
+            float,
+        )
+        if settings.collision != "reachable":
+            return fresh, np.tile(np.stack(settings.next_move_range(None, 1)), (len(others), 1, 1))
+        trust = np.where(fresh > 0, 1.0, STALE_WEIGHT)
+        moves = []
+        for i, j in enumerate(others):
+            if fresh[i] and self._gives_way(j):
+                trust[i] = 0.0
+                moves.append(np.zeros((2, 3)))
+            else:
+                moves.append(np.stack(settings.next_move_range(*self.knowledge.last_control(j, k))))
+        return trust, np.array(moves).reshape(len(others), 2, 3)
+
+    def _rank(self, vehicle: int) -> tuple[int, int] | None:
+        """Who gives way to whom: the vehicle nearer the root, then the smaller number, has way."""
+        slot = slot_of(self.assignment, vehicle)
+        return None if slot is None else (self.tree.level(slot), vehicle)
+
+    def _gives_way(self, vehicle: int) -> bool:
+        """Whether ``vehicle`` gives way to this one: it keeps clear of all this one can do.
+
+        A healthy vehicle flying formation, with a fresh plan, of lower rank; every agent ranks
+        the fleet alike (the same tree and assignment), so of two vehicles exactly one gives
+        way. This one then need only keep clear of where that vehicle is (as (22) does), not of
+        all it could do, which would hold both still when they are close.
+        """
+        if vehicle in self.knowledge.vehicle_faults or vehicle in self.knowledge.escaping:
+            return False
+
+        own, other = self._rank(self.index), self._rank(vehicle)
+        return own is not None and other is not None and other > own
+
     def _formctrl(self, k: int, nav) -> tuple[np.ndarray, np.ndarray]:
         pose, relative = nav[0], nav[1]
         found = effective_leader(self.tree, self.assignment, self.index)
@@ -391,20 +525,25 @@ class Agent:
             leader_plan = self.knowledge.predicted_controls(leader, k)
         others = sorted(relative)
         neighbours = np.array([relative[j] for j in others]).reshape(-1, 3)
+        d_ref = desired_displacement(offset)
+        self._error = float(np.hypot(*(d[:2] - d_ref[:2])))
+        self._lag = along_track_lag(d, d_ref)
+        if self.giveway is not None:
+            d_ref = self._give_way(k, d, d_ref, others, neighbours)
         # only the nearest enter the collision constraint: fetching the plans of those alone
         # keeps a large fleet's cost per agent flat
         kept = nearest(neighbours, self.formctrl.settings.neighbours)
         others = [others[i] for i in kept]
         neighbours = neighbours[kept]
-        plans = np.array([self.knowledge.predicted_controls(j, k) for j in others])
-        delay = self.config.lan_delay
-        trust = np.array([self.knowledge.prediction_is_fresh(j, k, delay) for j in others], float)
+        plans = np.array([self._predicted_path(j, k) for j in others])
+        trust, moves = self._neighbour_terms(k, others)
         return self.formctrl.step(
             leader,
             d,
-            desired_displacement(offset),
+            d_ref,
             leader_plan,
             neighbours,
             plans.reshape(len(others), self.p, 3),
             trust,
+            moves.reshape(len(others), 2, 3),
         )

@@ -26,6 +26,13 @@ def add_arguments(parser) -> None:
         help="draw each case's faults from its seed, e.g. comm=1,recoverable=1,unrecoverable=1 "
         "(replaces the scenario's faults; see uuvsim/campaign_faults.py)",
     )
+    parser.add_argument(
+        "--random-fleets",
+        metavar="A:B",
+        default=None,
+        help="draw each case's formation tree and vehicles (A to B of them) from its seed, e.g. "
+        "5:12 or 5:12,depth=3 (replaces the scenario's fleet; see uuvsim/campaign_fleets.py)",
+    )
     parser.add_argument("--backend", choices=("local", "dask"), default="local")
     parser.add_argument("--scheduler", default=None, help="Dask scheduler address (dask backend)")
     parser.add_argument(
@@ -49,6 +56,7 @@ def run(args) -> int:
     from tqdm import tqdm
 
     from uuvsim.campaign_faults import parse_fault_spec
+    from uuvsim.campaign_fleets import parse_fleet_spec
     from uuvsim.errors import UserError
     from uuvsim.scenario import scenario_path
     from uuvsim.sweep import build_cases, parse_grid, run_dask, run_local, summarize, write_results
@@ -58,8 +66,14 @@ def run(args) -> int:
     if args.scheduler and args.backend != "dask":
         raise UserError("--scheduler needs --backend dask")
     spec = parse_fault_spec(args.random_faults) if args.random_faults else None
+    fleets = parse_fleet_spec(args.random_fleets) if args.random_fleets else None
     cases = build_cases(
-        scenario_path(args.scenario), parse_grid(args.grid), args.seeds, spec, args.overrides
+        scenario_path(args.scenario),
+        parse_grid(args.grid),
+        args.seeds,
+        spec,
+        args.overrides,
+        random_fleets=fleets,
     )
     bar = tqdm(total=len(cases), desc="sweep", unit="case", disable=args.quiet)
     t0 = time.perf_counter()
@@ -96,8 +110,14 @@ def _summary_text(s: dict, out: Path) -> str:
         f"cases closer than the collision distance, min {fmt(flat.get('min'))})",
         f"  {s['reconfigurations']} reconfigurations, re-formation rate "
         f"{fmt(s['reformation_rate'])}; settling median {fmt(settle.get('median'), '.0f')}, "
-        f"p90 {fmt(settle.get('p90'), '.0f')}, max {fmt(settle.get('max'), '.0f')} samples",
-        f"  solver failures {s['solver_failures']} in {s['cases_with_solver_failures']} cases",
+        f"p90 {fmt(settle.get('p90'), '.0f')}, max {fmt(settle.get('max'), '.0f')} samples; "
+        "re-formed within "
+        + ", ".join(f"{n}: {fmt(share)}" for n, share in s["reformed_within"].items()),
+        f"  solver failures {s['solver_failures']} in {s['cases_with_solver_failures']} cases; "
+        f"standstill in {s['standstill_cases']} cases ({s['standstill_cases_over_5']} longer "
+        f"than 5 samples, longest {s['standstill_longest']}), {s['deadlock_breaks']} deadlock "
+        f"breaks; FTC disagreements {s['disagreements']}; median mission delay "
+        f"{fmt((s['mission_delay_s'] or {}).get('median'), '.0f')} s",
     ]
     for msg in s["error_messages"][:5]:
         lines.append(f"  error: {msg}")

@@ -602,10 +602,9 @@ def _pitch_track(q: np.ndarray, depth: np.ndarray, sample_s: float) -> np.ndarra
 
 def _v0_track(result, m: int, scale: float, depth: np.ndarray):
     """V0's pose per sample at display scale, at the fleet's mean depth; None if unknown."""
-    leader = getattr(result.plan, "virtual_leader", None)
-    if leader is None:
+    poses = result.record.v0[:m]
+    if not np.isfinite(poses).all():
         return None
-    poses = np.array([leader.pose(k) for k in range(m)], float)
     return np.column_stack(
         [poses[:, 0] * scale, poses[:, 1] * scale, -depth.mean(axis=1), poses[:, 2]]
     )
@@ -773,7 +772,7 @@ class LiveRecorder:
         for i in range(n):
             self._trails[i].append(positions[i])
         v0 = None
-        virtual = getattr(sim, "v0", None) or getattr(sim.plan, "virtual_leader", None)
+        virtual = getattr(sim, "flown_v0", None) or getattr(sim.plan, "virtual_leader", None)
         if virtual is not None:
             # Between samples k and k + 1: the plant has advanced part of (or all) sample k.
             ts = sim.units.sample_s
