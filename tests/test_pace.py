@@ -29,8 +29,10 @@ def test_the_pace_law_slows_with_the_largest_lag_down_to_its_floor():
     assert law.rate([]) == law.rate([0.1, -3.0]) == 1.0  # on slot, or ahead: nominal
     rates = [law.rate([0.05, lag]) for lag in (0.2, 0.5, 0.9, 1.1, 4.0)]
     assert all(a > b for a, b in zip(rates, rates[1:-1], strict=False)) and rates[-1] == 0.0
-    gliders = FormationPace.for_fleet(0.1, 1.0, v_min=0.1, v_max=0.44, v0=0.2)
+    gliders = FormationPace.for_fleet(0.1, 1.0, 0.5, v_min=0.1, v_max=0.44, v0=0.2)
     assert gliders.rate([5.0]) == pytest.approx((0.1 + 0.034) / 0.2)  # above the speed floor
+    unicycles = FormationPace.for_fleet(0.1, 1.0, 0.5, v_min=0.0, v_max=0.5, v0=0.2)
+    assert unicycles.rate([5.0]) == 0.5
 
 
 @pytest.fixture(scope="module")

@@ -97,7 +97,10 @@ class V0Path(_Section):
         "fixed", description="fixed schedule (the paper's) or slowed while the fleet lags"
     )
     wait_lag: Number = Field(
-        1.0, gt=0, description="paced: the fleet's lag (formation units) at which V0 waits"
+        1.0, gt=0, description="paced: the fleet's lag (formation units) at which V0 is slowest"
+    )
+    slowest: Number = Field(
+        0.5, ge=0, le=1, description="paced: V0's slowest speed, as a fraction of its nominal one"
     )
 
 

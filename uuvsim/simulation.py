@@ -218,7 +218,9 @@ class Simulation:
         if v0.pace == "fixed":
             return None
         tolerance = self.scenario.formation.tolerance
-        return FormationPace.for_fleet(tolerance, v0.wait_lag, mpc.v_min, mpc.v_max, v0.speed)
+        return FormationPace.for_fleet(
+            tolerance, v0.wait_lag, v0.slowest, mpc.v_min, mpc.v_max, v0.speed
+        )
 
     @property
     def flown_v0(self) -> VirtualLeader:

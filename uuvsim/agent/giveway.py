@@ -12,8 +12,8 @@ off its slot by more than the formation tolerance with a neighbour within the pl
 distance. The held vehicle of lowest rank among its close neighbours (or any held vehicle once
 it has waited twice as long) then gives way: for :data:`GIVE_WAY_SAMPLES` samples, or until no
 neighbour is that close, it steers to a point away from them (against the sum of their
-directions weighted by nearness; to its right if they surround it evenly), and the fleet goes
-on. Every agent ranks the fleet alike (the hierarchy), so of two held vehicles one moves.
+directions weighted by nearness, but never astern; aside if they are all ahead), and the fleet
+goes on. Every agent ranks the fleet alike (the hierarchy), so of two held vehicles one moves.
 """
 
 from __future__ import annotations
@@ -60,7 +60,9 @@ class GiveWay:
         """Whether the vehicle is held (it has stood still long enough)."""
         return self.held >= HELD_SAMPLES
 
-    def room(self, close: np.ndarray, lower_held: bool) -> np.ndarray | None:
+    def room(
+        self, close: np.ndarray, lower_held: bool, slot: np.ndarray | None = None
+    ) -> np.ndarray | None:
         """The point (own frame) to steer to this sample, or None to go on to the slot.
 
         Parameters
@@ -69,6 +71,8 @@ class GiveWay:
             The neighbours within the comfort distance, (x, y) in the vehicle's frame.
         lower_held : bool
             Whether one of them ranks lower and is held too: that one gives way first.
+        slot : ndarray (2,), optional
+            Where its slot is (own frame): with the neighbours ahead it gives way to that side.
         """
         if self.left == 0:
             patient = self.held >= 2 * HELD_SAMPLES
@@ -81,8 +85,11 @@ class GiveWay:
         self.left -= 1
         dist = np.maximum(np.hypot(close[:, 0], close[:, 1]), 1e-9)
         push = -(close / dist[:, None] ** 2).sum(axis=0)
+        # never astern: a vehicle that turns round to make room has to come all the way back
+        push[0] = max(push[0], 0.0)
         if np.hypot(*push) < 1e-6 * np.max(1.0 / dist):
-            push = np.array([0.0, -1.0])  # surrounded evenly: to the right
+            side = 1.0 if slot is not None and slot[1] > 0.0 else -1.0
+            push = np.array([0.0, side])  # hemmed in ahead: aside, to the slot's side (or right)
         return ROOM * self.comfort * push / np.hypot(*push)
 
 

@@ -443,7 +443,7 @@ class Agent:
             return rank > own and np.hypot(last[0], last[1]) < STILL * gw.top_speed
 
         lower_held = any(held(others[i]) for i in near)
-        target = gw.room(neighbours[near, :2], lower_held)
+        target = gw.room(neighbours[near, :2], lower_held, d[:2] - d_ref[:2])
         self.formctrl.stats.deadlock_breaks = gw.breaks
         return d_ref if target is None else room_reference(d, target)
 

@@ -3,7 +3,7 @@
 The paper's V0 flies a fixed schedule. After a fault, a leader change or a GPS fix the fleet lags
 its slots, and vehicles whose speed envelope is narrow (gliders) cannot catch a V0 that keeps
 going: the new main leader races at its top speed and the followers behind it cannot out-run it.
-Paced, V0 keeps its path but slows, down to waiting, while the fleet lags, and returns to its
+Paced, V0 keeps its path but slows, down to a floor, while the fleet lags, and returns to its
 nominal speed as the fleet closes up -- the virtual body with formation feedback of the Monterey
 Bay glider fleets (Fiorelli et al. 2006) and the path-parameter synchronisation of coordinated
 path following (Ghabcheloo et al. 2009).
@@ -43,8 +43,7 @@ class FormationPace:
     wait_lag : float
         Lag at which V0 flies its slowest; the rate falls linearly in between.
     slowest : float
-        The slowest rate: 0 (V0 waits) when the vehicles can stop; for gliders, whose speed has
-        a floor, a rate that keeps the main leader above its own floor.
+        The slowest rate (0: V0 may wait).
     """
 
     tolerance: float
@@ -74,13 +73,21 @@ class FormationPace:
         return float(np.clip(1.0 - fraction, self.slowest, 1.0))
 
     @classmethod
-    def for_fleet(cls, tolerance: float, wait_lag: float, v_min: float, v_max: float, v0: float):
+    def for_fleet(
+        cls,
+        tolerance: float,
+        wait_lag: float,
+        slowest: float,
+        v_min: float,
+        v_max: float,
+        v0: float,
+    ) -> FormationPace:
         """The law for a fleet of speed envelope [v_min, v_max] flying a V0 of nominal speed v0.
 
-        A fleet that can stop lets V0 wait; otherwise V0 keeps a tenth of the envelope above its
-        floor, so that the main leader never has to fly at its own slowest to stay with it.
+        V0 flies no slower than ``slowest`` of its nominal speed: a unicycle cannot reach a slot
+        beside a leader that has stopped without a loop, so a V0 that waits stalls the fleet.
+        With a speed floor (gliders) V0 also keeps a tenth of the envelope above it, so that the
+        main leader never has to fly at its own slowest to stay with it.
         """
-        if v_min <= 0.0:
-            return cls(tolerance, wait_lag, 0.0)
-        floor = v_min + 0.1 * (v_max - v_min)
-        return cls(tolerance, wait_lag, float(min(1.0, floor / v0)))
+        floor = 0.0 if v_min <= 0.0 else (v_min + 0.1 * (v_max - v_min)) / v0
+        return cls(tolerance, wait_lag, float(min(1.0, max(slowest, floor))))
