@@ -121,6 +121,9 @@ class NdmpcSettings:
     #: distance the plans keep beyond the collision distance ("reachable" only), for the plant's
     #: and the navigation's departure from eq. (2) over a sample
     collision_margin: float = 0.0
+    #: the largest decrease of v per sample, when slower than the increase (a glider's speed
+    #: through the water decays after its pump has moved); None: dv_max
+    dv_brake: float | None = None
     #: weight of the later-step clearance's exact L1 penalty (formation units squared); None:
     #: 1e4 with "reachable", where a plan must not run through what its next first move will
     #: have to keep clear of, 1e2 with "paper"
@@ -146,6 +149,12 @@ class NdmpcSettings:
     def max_increment(self) -> np.ndarray:
         """Increment bounds of (v, s, w) per sample (read-only)."""
         return _frozen([self.dv_max, self.ds_max, self.dw_max])
+
+    @cached_property
+    def max_decrement(self) -> np.ndarray:
+        """The largest decrease of (v, s, w) per sample, (1b) with the braking bound."""
+        brake = self.dv_max if self.dv_brake is None else self.dv_brake
+        return _frozen([brake, self.ds_max, self.dw_max])
 
     @cached_property
     def can_stop(self) -> bool:
@@ -225,8 +234,9 @@ class NdmpcSettings:
             lo, hi = lower, upper
         else:
             step = [max(age, 1) * x for x in self.max_increment.tolist()]
+            down = [max(age, 1) * x for x in self.max_decrement.tolist()]
             last = [float(u) for u in last]
-            bounds = zip(last, step, lower, upper, strict=True)
+            bounds = zip(last, down, lower, upper, strict=True)
             lo = [min(max(u - d, a), b) for u, d, a, b in bounds]
             hi = [min(max(u + d, a), b) for u, d, a, b in zip(last, step, lo, upper, strict=True)]
         if self.can_stop:
@@ -458,7 +468,7 @@ class NdmpcProblem:
         """The cost (19) over the horizon, with the increment bounds (1b) as constraints."""
         s, sym = self.settings, self.sym
         cost, d, prev_u = 0, sym.d0, sym.u_last
-        inc = s.max_increment
+        inc, dec = s.max_increment, s.max_decrement
         for h in range(self.p):
             u = sym.U[:, h]
             d = _formation_step(d, u, sym.UL[:, h])
@@ -467,7 +477,7 @@ class NdmpcProblem:
             if h < self.p - 1:
                 cost += s.eta * ca.sumsqr(u - sym.Uprev[:, h + 1])
             for i in range(3):
-                g.add(du[i], -inc[i], inc[i])
+                g.add(du[i], -dec[i], inc[i])
             prev_u = u
         return cost
 
@@ -862,7 +872,7 @@ class NdmpcProblem:
     def _first_move_range(self, u_last: np.ndarray) -> tuple[list[float], list[float]]:
         """The admissible (v, s, w) of the first move: the bounds, within one increment."""
         s = self.settings
-        lo = np.maximum(s.lower, u_last - s.max_increment).tolist()
+        lo = np.maximum(s.lower, u_last - s.max_decrement).tolist()
         hi = np.minimum(s.upper, u_last + s.max_increment).tolist()
         return lo, hi
 

@@ -12,7 +12,7 @@ WEDGE = [
     Slot(5, 3, (-1, -1, 0)),
 ]
 
-# paper-notes §2, i.e. the paper's (24) and (25) with (24b) Dx[3][5] read as -1
+# the paper's (24) and (25), with (24b) Dx[3][5] read as -1 (the slot offset it encodes)
 AFTER_F2 = {
     "A": [[0, 0, 0, 0, 0], [0, 0, 1, 1, 0], [0, 0, 0, 0, 1], [1, 0, 0, 0, 0], [0, 0, 0, 0, 0]],
     "C": [[0, 0, -1, 0], [1, 1, 0, 0], [0, -1, 0, 1], [-1, 0, 1, 0], [0, 0, 0, -1]],

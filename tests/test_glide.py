@@ -71,8 +71,8 @@ def test_26_deg_230_cc_matches_the_slocum_flight_model(glides):
 
 
 def test_the_glide_path_is_steeper_than_the_pitch_by_the_angle_of_attack(glides):
-    # Issue 3 asks for a glide angle of 21-26 deg at 26 deg pitch, from glider-physics.md's
-    # "glide path 23.6 deg" = 26 - 2.4. A steady glide whose lift balances the net buoyancy flies
+    # A glide angle of 21-26 deg at 26 deg pitch is sometimes quoted, from a "glide path
+    # 23.6 deg" = 26 - 2.4. A steady glide whose lift balances the net buoyancy flies
     # a path steeper than its pitch (the published model's own solution is 28.4 deg), so the
     # band cannot be met; the figure that can be checked is the geometry itself.
     for g in glides.values():

@@ -46,6 +46,22 @@ def test_follower_behind_its_slot_speeds_up_within_bounds(settings):
     assert err[-1] < err[0]
 
 
+def test_a_vehicle_ahead_of_its_slot_brakes_no_faster_than_its_braking_bound(settings):
+    # a glider's speed decays slower than its pump can raise it: dv_brake < dv_max
+    braking = dataclasses.replace(settings, v_min=0.1, dv_max=0.3, dv_brake=0.1)
+    mpc = NdmpcProblem(braking)
+    d_ref = np.array([1.0, 0.0, 0.0])
+    ahead = np.array([0.2, 0.0, 0.0])  # 0.8 units ahead of its slot, at 0.45
+    sol = mpc.solve(ahead, d_ref, np.tile([0.2, 0.0, 0.0], (5, 1)), u_last=np.array([0.45, 0, 0]))
+    assert sol.success
+    steps = np.diff(np.concatenate([[0.45], sol.plan[:, 0]]))
+    assert steps.min() == pytest.approx(-0.1, abs=1e-6)  # it brakes as hard as it may ...
+    assert np.all(steps >= -0.1 - 1e-8)  # ... and no harder
+    assert sol.plan[-1, 0] < 0.2
+    lo, hi = braking.next_move_range(np.array([0.45, 0.0, 0.0]), age=2)
+    assert lo[0] == pytest.approx(0.25) and hi[0] == pytest.approx(0.5)
+
+
 def test_22_as_printed_keeps_the_safety_distance_from_where_the_neighbour_is(settings):
     mpc = NdmpcProblem(dataclasses.replace(settings, collision="paper"))
     # a stopped vehicle dead ahead at 1.3; going straight at full speed would come within 0.8

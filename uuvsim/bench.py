@@ -42,7 +42,7 @@ class RecordedProblem:
 
 @dataclass
 class BenchConfig:
-    """What the bench runs; the defaults are the issue's figures, a test uses a tiny one."""
+    """What the bench runs; the defaults are the full figures, a test uses a tiny one."""
 
     scenario: str = "paper_sect5"
     fast_solver: str = "sqp"

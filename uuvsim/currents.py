@@ -57,17 +57,17 @@ class UniformCurrent(_Strict):
     """One current everywhere [m/s]."""
 
     kind: Literal["uniform"]
-    u: float = 0.0  # m/s, east
-    v: float = 0.0  # m/s, north
+    u: float = Field(0.0, description="m/s, east")
+    v: float = Field(0.0, description="m/s, north")
 
 
 class ProfileCurrent(_Strict):
     """A current that varies with depth only (shear)."""
 
     kind: Literal["profile"]
-    depth: list[float] = Field(min_length=1)  # m, positive down, strictly increasing
-    u: list[float]  # m/s, east, one per depth
-    v: list[float]  # m/s, north, one per depth
+    depth: list[float] = Field(min_length=1, description="m, positive down, strictly increasing")
+    u: list[float] = Field(description="m/s, east, one per depth")
+    v: list[float] = Field(description="m/s, north, one per depth")
 
     @model_validator(mode="after")
     def _check(self):
@@ -81,43 +81,43 @@ class ProfileCurrent(_Strict):
 class TidalConstituent(_Strict):
     """One harmonic of the tidal current."""
 
-    u_amp: float = 0.0  # m/s
-    v_amp: float = 0.0  # m/s
-    period: float = Field(default=M2_PERIOD, gt=0)  # s
-    phase_deg: float = 0.0  # deg, phase at t = 0
+    u_amp: float = Field(0.0, description="m/s")
+    v_amp: float = Field(0.0, description="m/s")
+    period: float = Field(default=M2_PERIOD, gt=0, description="s")
+    phase_deg: float = Field(0.0, description="deg, phase at t = 0")
 
 
 class GaussMarkov(_Strict):
     """First-order Gauss-Markov (Ornstein-Uhlenbeck) component, each axis independent."""
 
-    sigma: float = Field(ge=0)  # m/s, stationary standard deviation
-    tau: float = Field(gt=0)  # s, correlation time
-    dt: float = Field(default=60.0, gt=0)  # s, sample spacing (linear in between)
-    seed: int = 0
+    sigma: float = Field(ge=0, description="m/s, stationary standard deviation")
+    tau: float = Field(gt=0, description="s, correlation time")
+    dt: float = Field(default=60.0, gt=0, description="s, sample spacing (linear in between)")
+    seed: int = Field(0, description="seed of its random draws")
 
 
 class TidalCurrent(_Strict):
     """Mean + tides + Gauss-Markov, uniform in space, varying in time."""
 
     kind: Literal["tidal"]
-    u: float = 0.0  # m/s, mean east
-    v: float = 0.0  # m/s, mean north
-    constituents: list[TidalConstituent] = []
-    gauss_markov: GaussMarkov | None = None
+    u: float = Field(0.0, description="m/s, mean east")
+    v: float = Field(0.0, description="m/s, mean north")
+    constituents: list[TidalConstituent] = Field([], description="tidal harmonics")
+    gauss_markov: GaussMarkov | None = Field(None, description="a random component")
 
 
 class GridCurrent(_Strict):
     """A gridded current read from a NetCDF file."""
 
     kind: Literal["grid"]
-    file: str
-    u_var: str = "u"
-    v_var: str = "v"
-    x: str = "x"  # coordinate names in the file
-    y: str = "y"
-    z: str = "z"
-    t: str = "t"
-    z_positive: Literal["down", "up"] = "down"
+    file: str = Field(description="NetCDF file of u, v; a relative path is the scenario's")
+    u_var: str = Field("u", description="name of the east component in the file, m/s")
+    v_var: str = Field("v", description="name of the north component, m/s")
+    x: str = Field("x", description="name of the east coordinate, m")
+    y: str = Field("y", description="name of the north coordinate, m")
+    z: str = Field("z", description="name of the depth coordinate, m")
+    t: str = Field("t", description="name of the time coordinate, s")
+    z_positive: Literal["down", "up"] = Field("down", description="sign of z")
 
 
 class CurrentConfig(RootModel):

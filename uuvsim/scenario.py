@@ -90,7 +90,9 @@ class V0Path(_Section):
 
     start: Pose
     speed: Number = Field(gt=0, description="normalised surge per sample")
-    path: Literal["s_curve", "line"] = "s_curve"
+    path: Literal["s_curve", "line"] = Field(
+        "s_curve", description="an S (heading swings +amplitude, then -amplitude) or a line"
+    )
     amplitude: Number = Field(0.0, description="heading swing of the S, rad")
     period: int = Field(121, gt=0, description="samples for one full S")
     pace: Literal["fixed", "formation"] = Field(
@@ -107,25 +109,29 @@ class V0Path(_Section):
 class Mission(_Section):
     """Length of the run and the conversion of formation units to SI."""
 
-    samples: int = Field(gt=0)
+    samples: int = Field(gt=0, description="formation samples of the run")
     sample_time: Number = Field(1.0, gt=0, description="Ts, seconds per sample")
     length_unit: Number = Field(1.0, gt=0, description="metres per formation unit")
-    v0: V0Path
+    v0: V0Path = Field(description="the virtual leader's path")
 
 
 class SlotSpec(_Section):
     """A slot of the formation tree."""
 
-    id: int = Field(gt=0)
+    id: int = Field(gt=0, description="slot number; slot 1 is usually the main leader's")
     parent: int = Field(ge=0, description="parent slot; 0 is the virtual vehicle V0")
-    offset: tuple[Number, Number] | tuple[Number, Number, Number]
+    offset: tuple[Number, Number] | tuple[Number, Number, Number] = Field(
+        description="x (ahead), y (left)[, theta] in the parent's frame, formation units"
+    )
 
 
 class Formation(_Section):
     """The formation shape."""
 
     tolerance: Number = Field(0.1, gt=0, description="settling tolerance, formation units")
-    slots: list[SlotSpec] = Field(min_length=1)
+    slots: list[SlotSpec] = Field(
+        min_length=1, description="the tree; or formation.pattern (uuvsim/patterns.py)"
+    )
 
     def tree(self) -> FormationTree:
         """The slots as a :class:`~uuvsim.formation.FormationTree`."""
@@ -137,10 +143,10 @@ class Formation(_Section):
 class Vehicle(_Section):
     """One vehicle of the fleet; its position in the list is its sequence number."""
 
-    name: str = Field(min_length=1)
-    initial: Pose
+    name: str = Field(min_length=1, description="shown in logs and figures")
+    initial: Pose = Field(description="x, y, theta at k = 0, formation units and rad")
     slot: int | None = Field(None, gt=0, description="initial slot; default: its sequence number")
-    model: str = "slocum"
+    model: str = Field("slocum", description="vehicle model, a folder of models/")
     depth_m: Number | None = Field(None, ge=0, description="cruise depth; default the plant's")
 
 
@@ -148,26 +154,33 @@ class MPC(_Section):
     """FORMCTRL's ND-MPC settings: the paper's Table 1 and the solver."""
 
     horizon: int = Field(gt=0, description="p, prediction horizon in samples")
-    v_min: Number
-    v_max: Number
-    s_min: Number = 0.0
-    s_max: Number = 0.0
-    w_max: Number = Field(gt=0)
-    dv_max: Number = Field(gt=0)
-    ds_max: Number = Field(0.0, ge=0)
-    dw_max: Number = Field(gt=0)
-    rho_x: Number = Field(ge=0)
-    rho_y: Number = Field(ge=0)
-    rho_theta: Number = Field(ge=0)
-    mu: Number = Field(ge=0)
-    sigma: Number = Field(ge=0)
-    eta: Number = Field(ge=0)
+    v_min: Number = Field(description="slowest surge per sample (1a), normalised")
+    v_max: Number = Field(description="fastest surge per sample (1a), normalised")
+    s_min: Number = Field(0.0, description="sway bounds (1a); 0 for vehicles without sway")
+    s_max: Number = Field(0.0, description="upper sway bound (1a)")
+    w_max: Number = Field(gt=0, description="largest heading change per sample (1a), rad")
+    dv_max: Number = Field(gt=0, description="largest change of v per sample (1b)")
+    dv_brake: Number | None = Field(
+        None, gt=0, description="largest decrease of v per sample, if below dv_max (a glider)"
+    )
+    ds_max: Number = Field(0.0, ge=0, description="largest change of s per sample (1b)")
+    dw_max: Number = Field(gt=0, description="largest change of w per sample (1b), rad")
+    rho_x: Number = Field(ge=0, description="weight of the along-track error (18)")
+    rho_y: Number = Field(ge=0, description="weight of the cross-track error (18)")
+    rho_theta: Number = Field(ge=0, description="weight of the heading error (18)")
+    mu: Number = Field(ge=0, description="weight of the controls in (19)")
+    sigma: Number = Field(ge=0, description="weight of the control increments in (19)")
+    eta: Number = Field(ge=0, description="weight of keeping the broadcast plan in (19)")
     collision_distance: Number = Field(gt=0, description="d, minimum separation")
-    stability: Literal["soft", "hard", "off"] = "hard"
-    stability_penalty: Number = Field(1e3, gt=0)
+    stability: Literal["soft", "hard", "off"] = Field(
+        "hard", description="(20)-(21): where feasible, as an exact penalty, or left out"
+    )
+    stability_penalty: Number = Field(1e3, gt=0, description="the penalty's weight (soft)")
     neighbours: int = Field(4, ge=0, description="nearest vehicles in the collision constraint")
-    solver: Literal["ipopt", "sqp"] = "sqp"
-    max_iter: int = Field(100, gt=0)
+    solver: Literal["ipopt", "sqp"] = Field(
+        "sqp", description="compiled SQP with an IPOPT rescue, or IPOPT alone (the reference)"
+    )
+    max_iter: int = Field(100, gt=0, description="solver iterations per solve")
     collision: Literal["reachable", "paper"] = Field(
         "reachable",
         description="the first move keeps d + collision_margin from where each neighbour can "
@@ -206,13 +219,15 @@ class LAN(_Section):
     bandwidth budget; the delay in samples follows from that (at least one).
     """
 
-    kind: Literal["ideal", "acoustic"] = "ideal"
+    kind: Literal["ideal", "acoustic"] = Field(
+        "ideal", description="loss-free with a fixed delay, or an acoustic modem"
+    )
     delay_samples: int = Field(1, ge=1, description="tau of the ideal LAN, samples")
-    bytes_per_float: int = Field(4, gt=0)
+    bytes_per_float: int = Field(4, gt=0, description="message encoding, for the byte count")
     # Acoustic modem: defaults are the WHOI Micro-Modem's PSK rate 5 (5400 bit/s).
-    bit_rate_bps: Number = Field(5400.0, gt=0)
+    bit_rate_bps: Number = Field(5400.0, gt=0, description="acoustic modem's bit rate")
     packet_overhead_s: Number = Field(0.25, ge=0, description="preamble and guard per packet")
-    sound_speed_m_s: Number = Field(1500.0, gt=0)
+    sound_speed_m_s: Number = Field(1500.0, gt=0, description="for the propagation delay")
     loss_probability: Number = Field(0.0, ge=0, le=1, description="loss at zero range")
     loss_range_m: Number = Field(3000.0, gt=0, description="range at which loss is certain")
     loss_exponent: Number = Field(2.0, gt=0, description="shape of the loss growth with range")
@@ -224,12 +239,14 @@ class LAN(_Section):
 class Fault(_Section):
     """A fault injected into one vehicle."""
 
-    kind: Literal["communication", "vehicle"]
-    vehicle: str
+    kind: Literal["communication", "vehicle"] = Field(
+        description="a silent modem, or a failed low-level control (the vehicle stops)"
+    )
+    vehicle: str = Field(description="name of the faulty vehicle")
     start: int = Field(ge=0, description="first sample in fault")
     duration: int | None = Field(None, gt=0, description="samples; omit for the rest of the run")
-    recoverable: bool = True
-    enabled: bool = True
+    recoverable: bool = Field(True, description="false: the vehicle executes ESCAPE")
+    enabled: bool = Field(True, description="false: the fault is not injected")
 
 
 class Escape(_Section):
@@ -242,7 +259,9 @@ class Escape(_Section):
 class Plant(_Section):
     """Which plant the fleet flies in."""
 
-    kind: Literal["kinematic", "mujoco"] = "kinematic"
+    kind: Literal["kinematic", "mujoco"] = Field(
+        "kinematic", description="eq. (2) exactly, or MuJoCo gliders under LOWCTRL"
+    )
     cruise_depth_m: Number = Field(5.0, ge=0, description="depth of the formation")
     vertical_speed_m_s: Number = Field(0.5, gt=0, description="kinematic climb and dive rate")
     # MuJoCo plant only (uuvsim.plant.mujoco_fleet):
@@ -251,11 +270,13 @@ class Plant(_Section):
     depth_band_m: tuple[Number, Number] = Field(
         (10.0, 50.0), description="upper and lower depth of the gliders' dive cycle"
     )
-    seabed_depth_m: Number = Field(200.0, gt=0)
+    seabed_depth_m: Number = Field(200.0, gt=0, description="depth of the MuJoCo seabed")
     gains: str | None = Field(
         None, description="LOWCTRL gains file from 'uuvsim tune'; default the committed one"
     )
-    track: Literal["heading", "course"] = "heading"
+    track: Literal["heading", "course"] = Field(
+        "heading", description="what LOWCTRL steers FORMCTRL's theta as: hull heading or course"
+    )
 
     @model_validator(mode="after")
     def _band_ordered(self):
@@ -271,19 +292,19 @@ class Plant(_Section):
 class Sensors(_Section):
     """The vehicles' own sensors: noise (1 sigma), bias and dropout probability."""
 
-    heading_sigma_deg: Number = Field(1.0, ge=0)
-    heading_bias_deg: Number = 0.0
-    heading_dropout: Number = Field(0.0, ge=0, le=1)
-    depth_sigma_m: Number = Field(0.05, ge=0)
+    heading_sigma_deg: Number = Field(1.0, ge=0, description="AHRS heading noise")
+    heading_bias_deg: Number = Field(0.0, description="AHRS heading bias")
+    heading_dropout: Number = Field(0.0, ge=0, le=1, description="probability of no heading")
+    depth_sigma_m: Number = Field(0.05, ge=0, description="pressure sensor's depth noise")
     range_sigma_m: Number = Field(0.3, ge=0, description="acoustic slant range to the leader")
-    range_bias_m: Number = 0.0
-    range_dropout: Number = Field(0.05, ge=0, le=1)
+    range_bias_m: Number = Field(0.0, description="acoustic range bias")
+    range_dropout: Number = Field(0.05, ge=0, le=1, description="probability of no range")
     range_to: Literal["leader", "all"] = Field(
         "leader",
         description="ranges to the leader only (the paper), or one-way travel-time ranges to "
         "every vehicle heard",
     )
-    gps_sigma_m: Number = Field(3.0, ge=0)
+    gps_sigma_m: Number = Field(3.0, ge=0, description="GPS fix noise at the surface")
     gps_depth_m: Number = Field(0.5, gt=0, description="GPS fixes only shallower than this")
     water_track_sigma_m_s: Number = Field(
         0.0, ge=0, description="dead reckoning: speed-through-water noise, averaged over Ts"
@@ -296,7 +317,9 @@ class Sensors(_Section):
 class Localization(_Section):
     """LOC: which estimate the controllers see, and the A-EKF's settings (§4.1)."""
 
-    filter: Literal["aekf", "ekf", "truth"] = "truth"
+    filter: Literal["aekf", "ekf", "truth"] = Field(
+        "truth", description="the A-EKF, a plain EKF, or the truth (the paper's assumption)"
+    )
     l_eta: int = Field(10, ge=0, description="samples smoothing the process-noise gain (16)")
     l_v: int = Field(10, ge=0, description="samples smoothing each measurement variance (17)")
     process_sigma: Number = Field(
@@ -309,8 +332,10 @@ class Localization(_Section):
         False, description="estimate the depth-averaged current from GPS fixes at the surface"
     )
     assumed_range_sigma_m: Number | None = Field(None, gt=0, description="default: the sensor's")
-    assumed_heading_sigma_deg: Number | None = Field(None, gt=0)
-    assumed_gps_sigma_m: Number | None = Field(None, gt=0)
+    assumed_heading_sigma_deg: Number | None = Field(
+        None, gt=0, description="default: the sensor's"
+    )
+    assumed_gps_sigma_m: Number | None = Field(None, gt=0, description="default: the sensor's")
     initial_sigma_m: Number = Field(3.0, gt=0, description="GPS fix before the dive")
     variance_floor: Number = Field(
         0.5, gt=0, le=1, description="adapted variances stay above this fraction of nominal"
@@ -339,8 +364,8 @@ class Task(_Section):
 class Scenario(_Section):
     """A whole scenario, validated."""
 
-    name: str
-    description: str = ""
+    name: str = Field(description="the scenario's name, in logs and outputs")
+    description: str = Field("", description="one line on what it is")
     seed: int = Field(0, ge=0, description="seeds every random draw of the run")
     mission: Mission
     formation: Formation

@@ -56,7 +56,7 @@ class EscapeManoeuvre:
         bearing = float(wrap_angle(np.arctan2(away[1], away[0])))
         target = np.array([self.speed if abs(bearing) < np.pi / 2 else 0.0, 0.0, bearing])
         target = np.clip(target, s.lower, s.upper)
-        step = np.clip(target - u_last, -s.max_increment, s.max_increment)
+        step = np.clip(target - u_last, -s.max_decrement, s.max_increment)
         u = np.clip(u_last + step, s.lower, s.upper)
         return self._keep_clear(u, u_last, neighbours, dist, predicted), clear
 
@@ -70,7 +70,7 @@ class EscapeManoeuvre:
         """
         s = self.settings
         bound = np.minimum(s.safety_distance, dist * (1.0 - 1e-9))
-        slowest = max(s.v_min, u_last[0] - s.dv_max)
+        slowest = max(s.v_min, u_last[0] - s.max_decrement[0])
         best, room_best = slowest, -np.inf
         for v in np.linspace(u[0], slowest, 9):
             move = np.array([v, u[1]])

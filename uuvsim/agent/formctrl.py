@@ -302,7 +302,7 @@ class FormationController:
             w = min(max(turn, w - s.dw_max), w + s.dw_max)
             aligned = abs(bearing - heading) < np.pi / 6
             goal = min(s.v_max, distance) if aligned else s.v_min
-            v = min(max(goal, s.v_min, v - s.dv_max), s.v_max, v + s.dv_max)
+            v = min(max(goal, s.v_min, v - s.max_decrement[0]), s.v_max, v + s.dv_max)
             guess.append([v, 0.0, w])
             distance -= v if aligned else 0.0
             heading += w
@@ -324,13 +324,14 @@ class FormationController:
     def _braking_plan(self) -> np.ndarray:
         """Slow down and stop turning as fast as the increment bounds allow, over the horizon."""
         s = self.settings
-        lower, upper, step = s.lower.tolist(), s.upper.tolist(), s.max_increment.tolist()
+        lower, upper = s.lower.tolist(), s.upper.tolist()
+        up, down = s.max_increment.tolist(), s.max_decrement.tolist()
         target = [min(max(0.0, a), b) for a, b in zip(lower, upper, strict=True)]
         plan, u = [], self.u_last.tolist()
         for _ in range(self.p):
             u = [
-                min(max(x + min(max(t - x, -d), d), a), b)
-                for x, t, d, a, b in zip(u, target, step, lower, upper, strict=True)
+                min(max(x + min(max(t - x, -dn), d), a), b)
+                for x, t, d, dn, a, b in zip(u, target, up, down, lower, upper, strict=True)
             ]
             plan.append(u)
         return np.array(plan)

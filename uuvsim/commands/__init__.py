@@ -12,4 +12,5 @@ COMMANDS = {
     "bench": "bench",
     "tune": "tune",
     "render": "render",
+    "scenario": "scenario",
 }

@@ -4,8 +4,8 @@ Under water a glider dead-reckons through the water; the current carries it away
 reckoning unseen. When it surfaces, the GPS fix against the dead-reckoned position gives the
 drift over the dive: the depth-averaged current. LOC keeps that estimate and adds its drift to
 every vehicle's predicted movement, so that between fixes the fleet's estimate drifts with the
-water as the fleet does (the current is common to the fleet; paper-notes §6: the fleet's
-absolute translation is what the ranges cannot see).
+water as the fleet does (the current is common to the fleet, and the fleet's absolute
+translation is what the ranges cannot see).
 
 Examples
 --------
