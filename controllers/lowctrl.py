@@ -440,12 +440,6 @@ class GliderLowLevelController:
         """The heading (or course) reference now [rad]."""
         return float(core.heading_ref(self._state[0]))
 
-    @property
-    def current_estimate(self) -> np.ndarray:
-        """The vehicle's low-pass estimate of the current (east, north) [m/s]."""
-        st = self._state[0]
-        return np.array([st["current_x"], st["current_y"]])
-
     # -- helpers -----------------------------------------------------------------------------
 
     def _speed_limits(self) -> tuple[float, float]:

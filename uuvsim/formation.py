@@ -111,22 +111,6 @@ class FormationTree:
             for s in self.slots.values()
         )
 
-    def world_offsets(self) -> dict[int, np.ndarray]:
-        """Position of every slot relative to the root slot, in the root's frame (x, y)."""
-        pos = {self.root: np.zeros(3)}
-        order = [self.root]
-        while order:
-            s = order.pop(0)
-            for c in self.children(s):
-                p = pos[s]
-                off = self.offset(c)
-                cth, sth = np.cos(p[2]), np.sin(p[2])
-                pos[c] = p + np.array(
-                    [cth * off[0] - sth * off[1], sth * off[0] + cth * off[1], off[2]]
-                )
-                order.append(c)
-        return pos
-
 
 Assignment = Mapping[int, int | None]
 """Slot id -> vehicle index (1-based), or None for an empty slot."""

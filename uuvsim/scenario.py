@@ -204,11 +204,6 @@ class MPC(_Section):
             raise ValueError(f"expected s_min <= s_max, got {self.s_min} > {self.s_max}")
         return self
 
-    @property
-    def max_speed(self) -> float:
-        """max(|v_min|, |s_min|, |v_max|, |s_max|), as in the collision constraint (22)."""
-        return max(abs(self.v_min), abs(self.s_min), abs(self.v_max), abs(self.s_max))
-
 
 class LAN(_Section):
     """LANCOM: the local network between agents.

@@ -18,7 +18,7 @@ import logging
 import time
 import traceback
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -396,8 +396,3 @@ def _plot(rows: list[dict], path: Path) -> Path:
 def comparable(rows: list[dict]) -> list[dict]:
     """The rows without the timing columns, for comparing two runs of the same campaign."""
     return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in rows]
-
-
-def case_table(cases: list[Case]) -> list[dict]:
-    """The case definitions, for the record."""
-    return [asdict(c) for c in cases]

@@ -10,7 +10,7 @@ its own sensors and its messages.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import IntEnum
 
 import numpy as np
@@ -131,7 +131,6 @@ class AgentConfig:
     at_surface_depth: float = 0.5  # m
     tolerance: float = 0.1  #: the formation tolerance, formation units
     pace: FormationPace | None = None  #: V0 paced by the formation; None: its fixed schedule
-    extra: dict = field(default_factory=dict)
 
 
 class Agent:
