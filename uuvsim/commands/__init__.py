@@ -14,3 +14,12 @@ COMMANDS = {
     "render": "render",
     "scenario": "scenario",
 }
+
+
+def add_overrides(
+    parser, help: str = "override a scenario value by dotted path, e.g. faults.f1.enabled=false"
+) -> None:
+    """The ``--set KEY=VALUE`` option every command that loads a scenario takes."""
+    parser.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help=help
+    )

@@ -6,6 +6,8 @@ import inspect
 import sys
 from pathlib import Path
 
+from uuvsim.commands import add_overrides
+
 HELP = "run a scenario and render a video of it (H.264 MP4, offscreen)"
 
 
@@ -21,14 +23,7 @@ def add_arguments(parser) -> None:
     add_video_arguments(parser)
     parser.add_argument("--no-hud", action="store_true", help="no counter, legend or captions")
     parser.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario value by dotted path, e.g. faults.f1.enabled=false",
-    )
+    add_overrides(parser)
     parser.add_argument("--quiet", action="store_true", help="no progress bars or summary")
 
 

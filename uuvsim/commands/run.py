@@ -6,6 +6,8 @@ import json
 import sys
 from pathlib import Path
 
+from uuvsim.commands import add_overrides
+
 HELP = "run a scenario headless and write metrics.json, trajectory.nc and plots"
 
 
@@ -19,14 +21,7 @@ def add_arguments(parser) -> None:
     )
     parser.add_argument("--out", default="out", help="output folder (default: out)")
     parser.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario value by dotted path, e.g. faults.f1.enabled=false",
-    )
+    add_overrides(parser)
     parser.add_argument("--no-plot", action="store_true", help="skip the plots")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     parser.add_argument(

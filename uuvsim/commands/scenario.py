@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from uuvsim.commands import add_overrides
+
 HELP = "print the scenario reference or JSON schema, or check a scenario file"
 
 
@@ -13,14 +15,7 @@ def add_arguments(parser):
     )
     what.add_argument("--schema", action="store_true", help="the JSON schema of a scenario")
     what.add_argument("--check", metavar="SCENARIO", help="validate a scenario file and say so")
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="with --check: override a value first",
-    )
+    add_overrides(parser, help="with --check: override a value first")
 
 
 def run(args) -> int:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from uuvsim.commands import add_overrides
+
 HELP = "run a campaign of cases (grid x seeds x random faults) and summarise it"
 
 
@@ -38,14 +40,7 @@ def add_arguments(parser) -> None:
     parser.add_argument(
         "--workers", type=int, default=None, help="worker processes (default: CPUs)"
     )
-    parser.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario value in every case",
-    )
+    add_overrides(parser, help="override a scenario value in every case")
     parser.add_argument("--out", required=True, help="output folder")
     parser.add_argument("--no-plot", action="store_true", help="skip the summary plot")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
