@@ -3,13 +3,15 @@
 import numpy as np
 import pytest
 
-from uuvsim.campaign_faults import parse_fault_spec
-from uuvsim.campaign_fleets import bounds_of, generate_fleet, parse_fleet_spec
+from uuvsim.campaign.backends import run_local
+from uuvsim.campaign.cases import build_cases
+from uuvsim.campaign.faults import parse_fault_spec
+from uuvsim.campaign.fleets import bounds_of, generate_fleet, parse_fleet_spec
+from uuvsim.campaign.summary import summarize
 from uuvsim.metrics import CIRCLE_SAMPLES, standstill
 from uuvsim.report import compute_metrics
 from uuvsim.scenario import load_scenario, scenario_from_dict, scenario_path
 from uuvsim.simulation import Simulation
-from uuvsim.sweep import build_cases, run_local, summarize
 
 # -- random fleets ---------------------------------------------------------------------------
 
@@ -44,7 +46,7 @@ def test_random_fleets_are_reproducible_from_the_seed_and_keep_their_limits():
 
 
 def test_a_small_random_fleet_sweep_meets_no_collision_and_no_long_standstill():
-    cases = build_cases(
+    campaign = build_cases(
         scenario_path("paper_sect5"),
         {},
         seeds=4,
@@ -52,7 +54,7 @@ def test_a_small_random_fleet_sweep_meets_no_collision_and_no_long_standstill():
         random_fleets=parse_fleet_spec("5:8"),
         overrides=["mission.samples=80"],
     )
-    rows = run_local(cases, workers=2)
+    rows = run_local(campaign, workers=2)
     summary = summarize(rows)
     assert summary["completed"] == 4 and summary["collisions"] == 0
     assert summary["standstill_cases_over_5"] == 0 and summary["disagreements"] == 0

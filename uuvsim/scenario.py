@@ -543,8 +543,30 @@ def _merge(base: dict, over: dict) -> dict:
     return out
 
 
+#: Scenario fields that name a file; a relative name is relative to the file that gives it.
+FILE_FIELDS = ("current.file", "plant.gains")
+
+
+def _anchor_files(data: dict, folder: Path) -> dict:
+    """Make the relative file names in ``data`` (read from a file in ``folder``) absolute.
+
+    Done as each file is read, so that a ``base`` file's gridded current is found beside the base
+    file, and a scenario run from another working directory (or shipped to a campaign worker)
+    still names the same files.
+    """
+    for dotted in FILE_FIELDS:
+        section, key = dotted.split(".")
+        table = data.get(section)
+        if isinstance(table, dict) and isinstance(table.get(key), str):
+            name = Path(table[key])
+            if not name.is_absolute():
+                table[key] = str((folder / name).resolve())
+    return data
+
+
 def _with_base(data: dict, path: Path, source: str, seen: tuple) -> dict:
     """Resolve ``base = "other.toml"``: this file's values laid over the base file's."""
+    _anchor_files(data, path.parent)
     base = data.pop("base", None)
     if base is None:
         return data

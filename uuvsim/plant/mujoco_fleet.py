@@ -16,11 +16,6 @@ from uuvsim.plant.mujoco import MODELS, MujocoPlant, VehicleSpec
 from uuvsim.units import FormationUnits
 
 
-def _scenario_dir(scenario) -> Path | None:
-    src = Path(scenario.source)
-    return src.parent if src.suffix == ".toml" else None
-
-
 def build_mujoco(scenario, units: FormationUnits):
     """The MuJoCo plant of ``scenario``, one LOWCTRL per vehicle, and LOWCTRL's sample time.
 
@@ -67,8 +62,8 @@ def build_mujoco(scenario, units: FormationUnits):
                 f"vehicles[{i}].model",
                 f"one of {', '.join(sorted(MODELS))}, got {v.model!r}",
             )
-    base = _scenario_dir(sc)
-    current = CurrentField.from_config(sc.current, sc.source, base) if sc.current else None
+    # file names are absolute once loaded (uuvsim.scenario.FILE_FIELDS)
+    current = CurrentField.from_config(sc.current, sc.source) if sc.current else None
     upper, _ = p.depth_band_m
     specs = []
     for v in sc.vehicles:
@@ -77,10 +72,7 @@ def build_mujoco(scenario, units: FormationUnits):
     plant = MujocoPlant(specs, current, timestep=p.timestep_s, seabed_depth=p.seabed_depth_m)
     gains = {}
     if p.gains is not None:
-        path = Path(p.gains)
-        if not path.is_absolute() and base is not None:
-            path = base / path
-        shared = load_gains(path)
+        shared = load_gains(Path(p.gains))
     lowctrl = []
     for i, v in enumerate(sc.vehicles):
         if p.gains is not None:

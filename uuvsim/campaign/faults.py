@@ -15,7 +15,7 @@ message-loss levels) are new keys with a count or a level; :func:`generate_fault
 in its own block so that adding one does not change the draws of the others.
 
 The result is the scenario's ``[faults]`` table (named ``r1``, ``r2`` ...), which replaces the
-scenario's own faults for that case (:func:`uuvsim.sweep.case_scenario`).
+scenario's own faults for that case (:func:`uuvsim.campaign.cases.build_cases`).
 """
 
 from __future__ import annotations
