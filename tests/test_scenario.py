@@ -129,6 +129,6 @@ def test_run_writes_metrics_log_and_plot(tmp_path, capsys):
             "time",
         ):
             assert name in ds.variables
-        assert ds["time"].attrs["units"] == "s"
+        assert ds["time"].encoding["units"] == "seconds since 2025-06-01T00:00:00Z"
         assert ds.attrs["complete"] == 1
     assert (out / "trajectories.png").stat().st_size > 10_000

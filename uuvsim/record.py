@@ -1,12 +1,15 @@
 """The run's record: per-sample truth, controls, slots, errors and fault states, and its NetCDF log.
 
-The log follows CF conventions where they apply (``standard_name``, ``units``, ``flag_values``),
-with dimensions ``sample`` and ``vehicle`` and time in seconds.
+The log follows CF-1.8 and ACDD-1.3: dimensions ``sample`` and ``vehicle`` (numbered from 1, as
+``leader`` and ``range_to`` count), time in seconds since the mission's start, positions as
+projection coordinates of the mission's grid mapping (``crs``) and as latitude and longitude,
+``standard_name`` wherever CF has one, and ``coverage_content_type`` on every variable.
 """
 
 from __future__ import annotations
 
 import json
+from datetime import UTC, datetime
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +17,11 @@ import numpy as np
 from uuvsim.agent.module import AgentStatus
 
 FAULT_STATE_FLAGS = " ".join(s.name.lower() for s in AgentStatus)
+
+
+def _info(long_name: str, units: str = "1") -> dict:
+    """Attributes of a model result along ``sample`` (V0, filter consistency)."""
+    return {"units": units, "long_name": long_name, "coverage_content_type": "modelResult"}
 
 
 class RunRecord:
@@ -91,80 +99,179 @@ class RunRecord:
                 for j, value in r.ranges:
                     self.meas_range_all[k, i, j - 1] = value
 
-    def to_dataset(self, length_m: float, sample_s: float, attrs: dict):
-        """The record as an ``xarray.Dataset`` in SI units."""
+    def to_dataset(
+        self,
+        length_m: float,
+        sample_s: float,
+        attrs: dict,
+        origin: tuple[float, float] = (36.8, -121.9),
+        start: datetime | None = None,
+    ):
+        """The record as an ``xarray.Dataset`` in SI units, following CF-1.8.
+
+        Parameters
+        ----------
+        length_m, sample_s : float
+            Metres per formation unit and seconds per sample.
+        attrs : dict
+            Global attributes (ACDD); dicts and lists are stored as JSON.
+        origin : (float, float)
+            Latitude and longitude of x = y = 0 (:mod:`uuvsim.geo`).
+        start : datetime, optional
+            UTC time of sample 0 (default 2025-06-01T00:00:00Z).
+        """
         import xarray as xr
 
+        from uuvsim.geo import grid_mapping, to_lat_lon
+
+        start = start or datetime(2025, 6, 1, tzinfo=UTC)
         m = self.samples
-        sample = np.arange(m)
+        sample = np.arange(m, dtype=np.int32)
         per = ("sample", "vehicle")
         lin = length_m / sample_s
+        lat, lon = to_lat_lon(self.q[:m, :, 0] * length_m, self.q[:m, :, 1] * length_m, origin)
+        # heading as compass people read it: degrees clockwise from north
+        compass = np.mod(90.0 - np.degrees(self.q[:m, :, 2]), 360.0)
 
-        def var(data, units, long_name, **extra):
-            return (per, data[:m], {"units": units, "long_name": long_name, **extra})
+        def var(data, units, long_name, kind="physicalMeasurement", **extra):
+            attrs = {"units": units, "long_name": long_name, "coverage_content_type": kind}
+            return (per, data[:m], {**attrs, **extra})
 
+        def flags(data, long_name, meanings):
+            return var(
+                data,
+                "1",
+                long_name,
+                "auxiliaryInformation",
+                flag_values=np.arange(len(meanings.split()), dtype=data.dtype),
+                flag_meanings=meanings,
+            )
+
+        position = {"grid_mapping": "crs"}
+        # yaw of the paper's convention: from east (the rest orientation), positive nose to port
+        yaw = {"standard_name": "platform_yaw_fore_port"}
         extra = {}
         if self.meas_range_all is not None:
             extra["meas_range_all"] = (
                 ("sample", "vehicle", "other"),
                 self.meas_range_all[:m] * length_m,
-                {"units": "m", "long_name": "horizontal acoustic range from vehicle to other"},
+                {
+                    "units": "m",
+                    "long_name": "horizontal acoustic range from vehicle to other",
+                    "coverage_content_type": "physicalMeasurement",
+                },
             )
         ds = xr.Dataset(
             {
                 "x": var(
-                    self.q[..., 0] * length_m, "m", "true easting", standard_name="platform_x"
+                    self.q[..., 0] * length_m,
+                    "m",
+                    "true easting from the mission origin",
+                    standard_name="projection_x_coordinate",
+                    **position,
                 ),
                 "y": var(
-                    self.q[..., 1] * length_m, "m", "true northing", standard_name="platform_y"
+                    self.q[..., 1] * length_m,
+                    "m",
+                    "true northing from the mission origin",
+                    standard_name="projection_y_coordinate",
+                    **position,
                 ),
-                "theta": var(self.q[..., 2], "rad", "true heading, from east, counter-clockwise"),
-                "v": var(self.u[..., 0] * lin, "m s-1", "applied surge speed"),
-                "s": var(self.u[..., 1] * lin, "m s-1", "applied sway speed"),
-                "w": var(self.u[..., 2] / sample_s, "rad s-1", "applied yaw rate"),
-                "v_setpoint": var(self.setpoint[..., 0] * lin, "m s-1", "FORMCTRL surge setpoint"),
+                "theta": var(
+                    self.q[..., 2], "rad", "true heading, from east, counter-clockwise", **yaw
+                ),
+                "heading": var(
+                    compass,
+                    "degree",
+                    "true heading, clockwise from north",
+                    standard_name="platform_orientation",
+                ),
+                "v": var(
+                    self.u[..., 0] * lin,
+                    "m s-1",
+                    "applied surge speed",
+                    standard_name="platform_speed_wrt_sea_water",
+                ),
+                "s": var(
+                    self.u[..., 1] * lin,
+                    "m s-1",
+                    "applied sway speed, positive to port",
+                    standard_name="platform_sway_rate_port",
+                ),
+                "w": var(
+                    self.u[..., 2] / sample_s,
+                    "rad s-1",
+                    "applied yaw rate, positive to port (counter-clockwise)",
+                    standard_name="platform_yaw_rate_fore_port",
+                ),
+                "v_setpoint": var(
+                    self.setpoint[..., 0] * lin,
+                    "m s-1",
+                    "FORMCTRL surge setpoint",
+                    "modelResult",
+                    standard_name="platform_speed_wrt_sea_water",
+                ),
                 "w_setpoint": var(
-                    self.setpoint[..., 2] / sample_s, "rad s-1", "FORMCTRL yaw-rate setpoint"
-                ),
-                "slot": var(self.slot, "1", "formation slot held (0: none)"),
-                "leader": var(
-                    self.leader, "1", "vehicle followed (1-based; 0: virtual vehicle V0; -1: none)"
+                    self.setpoint[..., 2] / sample_s,
+                    "rad s-1",
+                    "FORMCTRL yaw-rate setpoint, positive to port",
+                    "modelResult",
+                    standard_name="platform_yaw_rate_fore_port",
                 ),
                 "formation_error": var(
                     self.error * length_m,
                     "m",
                     "distance from the desired position relative to the leader",
+                    "modelResult",
                 ),
-                "fault_state": var(
-                    self.fault_state,
-                    "1",
-                    "agent state",
-                    flag_values=np.arange(len(AgentStatus), dtype=np.int8),
-                    flag_meanings=FAULT_STATE_FLAGS,
+                "fault_state": flags(self.fault_state, "agent state", FAULT_STATE_FLAGS),
+                "fault_injected": flags(
+                    self.injected, "fault injected by the scenario", "none communication vehicle"
                 ),
-                "fault_injected": var(
-                    self.injected,
-                    "1",
-                    "fault injected by the scenario",
-                    flag_values=np.array([0, 1, 2], dtype=np.int8),
-                    flag_meanings="none communication vehicle",
+                "depth": var(
+                    self.depth,
+                    "m",
+                    "true depth",
+                    "coordinate",
+                    standard_name="depth",
+                    positive="down",
                 ),
-                "depth": var(self.depth, "m", "true depth", positive="down"),
-                "x_est": var(self.estimate[..., 0] * length_m, "m", "A-EKF estimate of easting"),
-                "y_est": var(self.estimate[..., 1] * length_m, "m", "A-EKF estimate of northing"),
-                "theta_est": var(self.estimate[..., 2], "rad", "A-EKF estimate of heading"),
-                "meas_heading": var(self.meas_heading, "rad", "AHRS heading measured"),
-                "meas_depth": var(self.meas_depth, "m", "depth measured", positive="down"),
+                "x_est": var(
+                    self.estimate[..., 0] * length_m,
+                    "m",
+                    "A-EKF estimate of easting",
+                    "modelResult",
+                    **position,
+                ),
+                "y_est": var(
+                    self.estimate[..., 1] * length_m,
+                    "m",
+                    "A-EKF estimate of northing",
+                    "modelResult",
+                    **position,
+                ),
+                "theta_est": var(
+                    self.estimate[..., 2], "rad", "A-EKF estimate of heading", "modelResult", **yaw
+                ),
+                "meas_heading": var(self.meas_heading, "rad", "AHRS heading measured", **yaw),
+                "meas_depth": var(
+                    self.meas_depth, "m", "depth measured", standard_name="depth", positive="down"
+                ),
                 "meas_range": var(
                     self.meas_range * length_m, "m", "horizontal acoustic range to range_to"
                 ),
-                "range_to": var(self.range_to, "1", "vehicle ranged to (1-based; 0: none)"),
-                "meas_gps_x": var(self.meas_gps[..., 0] * length_m, "m", "GPS easting fix"),
-                "meas_gps_y": var(self.meas_gps[..., 1] * length_m, "m", "GPS northing fix"),
-                # the filter's control input: the applied movement per sample, formation units
-                "u_surge": var(self.u[..., 0], "1", "applied surge movement per sample"),
-                "u_sway": var(self.u[..., 1], "1", "applied sway movement per sample"),
-                "u_yaw": var(self.u[..., 2], "rad", "applied yaw per sample"),
+                "meas_gps_x": var(
+                    self.meas_gps[..., 0] * length_m,
+                    "m",
+                    "GPS easting fix",
+                    **position,
+                ),
+                "meas_gps_y": var(
+                    self.meas_gps[..., 1] * length_m,
+                    "m",
+                    "GPS northing fix",
+                    **position,
+                ),
                 # the filter's motion input: the movement of k-1 -> k as dead-reckoned at k
                 "dr_forward": var(
                     self.meas_moved[..., 0] * length_m, "m", "dead-reckoned forward movement"
@@ -173,33 +280,89 @@ class RunRecord:
                     self.meas_moved[..., 1] * length_m, "m", "dead-reckoned lateral movement"
                 ),
                 "dr_turn": var(self.meas_moved[..., 2], "rad", "dead-reckoned heading change"),
+                "crs": ((), np.int32(0), grid_mapping(origin)),
+                "vehicle_name": (
+                    "vehicle",
+                    np.array(self.names, dtype=object),
+                    {"long_name": "vehicle name", "coverage_content_type": "referenceInformation"},
+                ),
                 **extra,
             },
             coords={
-                "sample": ("sample", sample, {"long_name": "formation sample k"}),
-                "nees": (
-                    "sample",
-                    self.nees[:m],
-                    {"long_name": "NEES of the estimated leader-follower offsets", "units": "1"},
+                # which slot, leader and ranged vehicle each sample belongs to: labels, not data
+                "slot": var(
+                    self.slot, "1", "formation slot held (0: none)", "auxiliaryInformation"
                 ),
-                "v0_x": ("sample", self.v0[:m, 0] * length_m, {"units": "m", "long_name": "V0 x"}),
-                "v0_y": ("sample", self.v0[:m, 1] * length_m, {"units": "m", "long_name": "V0 y"}),
+                "leader": var(
+                    self.leader,
+                    "1",
+                    "vehicle followed (1-based; 0: virtual vehicle V0; -1: none)",
+                    "auxiliaryInformation",
+                ),
+                "range_to": var(
+                    self.range_to,
+                    "1",
+                    "vehicle ranged to (1-based; 0: none)",
+                    "auxiliaryInformation",
+                ),
+                "latitude": var(
+                    lat, "degrees_north", "true latitude", "coordinate", standard_name="latitude"
+                ),
+                "longitude": var(
+                    lon, "degrees_east", "true longitude", "coordinate", standard_name="longitude"
+                ),
+                "sample": (
+                    "sample",
+                    sample,
+                    {"long_name": "formation sample k", "coverage_content_type": "coordinate"},
+                ),
+                "nees": ("sample", self.nees[:m], _info("NEES of the leader-follower offsets")),
+                "v0_x": ("sample", self.v0[:m, 0] * length_m, _info("V0 easting", "m")),
+                "v0_y": ("sample", self.v0[:m, 1] * length_m, _info("V0 northing", "m")),
                 "v0_theta": (
                     "sample",
                     self.v0[:m, 2],
-                    {"units": "rad", "long_name": "V0 heading, from east, counter-clockwise"},
+                    _info("V0 heading, from east, counter-clockwise", "rad"),
                 ),
                 "v0_delay": (
                     "sample",
                     self.v0_delay[:m] * sample_s,
-                    {"units": "s", "long_name": "how far V0 is behind its fixed schedule"},
+                    _info("how far V0 is behind its fixed schedule", "s"),
                 ),
-                "vehicle": ("vehicle", np.array(self.names, dtype=object)),
-                **({"other": ("other", np.array(self.names, dtype=object))} if extra else {}),
-                "time": ("sample", sample * sample_s, {"units": "s", "standard_name": "time"}),
+                "vehicle": (
+                    "vehicle",
+                    np.arange(1, len(self.names) + 1, dtype=np.int32),
+                    {
+                        "long_name": "vehicle number (1-based)",
+                        "coverage_content_type": "coordinate",
+                    },
+                ),
+                **(
+                    {
+                        "other": (
+                            "other",
+                            np.arange(1, len(self.names) + 1, dtype=np.int32),
+                            {"long_name": "vehicle number ranged to (1-based)"},
+                        )
+                    }
+                    if extra
+                    else {}
+                ),
+                "time": (
+                    "sample",
+                    sample * float(sample_s),
+                    {
+                        "units": f"seconds since {start.astimezone(UTC):%Y-%m-%dT%H:%M:%SZ}",
+                        "standard_name": "time",
+                        "long_name": "time of the formation sample",
+                        "calendar": "standard",
+                        "axis": "T",
+                        "coverage_content_type": "coordinate",
+                    },
+                ),
             },
             attrs={
-                "Conventions": "CF-1.10",
+                "Conventions": "CF-1.8, ACDD-1.3",
                 "length_unit_m": length_m,
                 "sample_time_s": sample_s,
                 "complete": int(self.samples == self.capacity),
@@ -211,9 +374,13 @@ class RunRecord:
         )
         return ds
 
-    def write_netcdf(self, path: Path, length_m: float, sample_s: float, attrs: dict) -> None:
-        """Write the log to ``path`` (through a temporary file, so a crash leaves no half file)."""
+    def write_netcdf(self, path: Path, length_m: float, sample_s: float, attrs: dict, **where):
+        """Write the log to ``path`` (through a temporary file, so a crash leaves no half file).
+
+        ``where``: ``origin`` and ``start`` of :meth:`to_dataset`.
+        """
         path = Path(path)
         tmp = path.with_suffix(path.suffix + ".part")
-        self.to_dataset(length_m, sample_s, attrs).to_netcdf(tmp, engine="netcdf4")
+        ds = self.to_dataset(length_m, sample_s, attrs, **where)
+        ds.to_netcdf(tmp, engine="netcdf4")
         tmp.replace(path)

@@ -10,6 +10,7 @@ import numpy as np
 
 from uuvsim.agent.module import AgentStatus
 from uuvsim.formation import graph_matrices
+from uuvsim.log_metadata import acdd_attributes
 from uuvsim.metrics import min_separation, settling_samples, solve_time_stats, standstill
 from uuvsim.simulation import RunResult
 
@@ -212,15 +213,21 @@ def write_outputs(result: RunResult, out_dir: Path, plot: bool = True) -> dict:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     metrics = compute_metrics(result)
+    sc = result.scenario
     attrs = {
-        "title": f"uuvsim run of {result.scenario.name}",
-        "scenario": result.scenario.name,
-        "seed": result.scenario.seed,
+        **acdd_attributes(result, metrics),
+        "scenario": sc.name,
+        "seed": sc.seed,
         "reconfigurations": metrics["reconfigurations"],
         "complete_reason": result.interrupted or "",
     }
     result.record.write_netcdf(
-        out_dir / LOG_NAME, result.units.length_m, result.units.sample_s, attrs
+        out_dir / LOG_NAME,
+        result.units.length_m,
+        result.units.sample_s,
+        {k: v for k, v in attrs.items() if v != ""},  # an empty attribute says nothing
+        origin=(sc.mission.origin.lat, sc.mission.origin.lon),
+        start=sc.mission.start_time,
     )
     tmp = out_dir / (METRICS_NAME + ".part")
     tmp.write_text(json.dumps(metrics, indent=2) + "\n")

@@ -20,10 +20,12 @@ import ast
 import math
 import operator
 import tomllib
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
 from pydantic import (
+    AwareDatetime,
     BaseModel,
     BeforeValidator,
     ConfigDict,
@@ -106,13 +108,28 @@ class V0Path(_Section):
     )
 
 
+class GeoOrigin(_Section):
+    """Where on Earth the local frame's origin (x east, y north, metres) lies (WGS 84)."""
+
+    lat: Number = Field(36.8, ge=-90, le=90, description="latitude, degrees north")
+    lon: Number = Field(-121.9, ge=-180, le=180, description="longitude, degrees east")
+
+
 class Mission(_Section):
-    """Length of the run and the conversion of formation units to SI."""
+    """Length of the run, the conversion of formation units to SI, and where and when it flies."""
 
     samples: int = Field(gt=0, description="formation samples of the run")
     sample_time: Number = Field(1.0, gt=0, description="Ts, seconds per sample")
     length_unit: Number = Field(1.0, gt=0, description="metres per formation unit")
     v0: V0Path = Field(description="the virtual leader's path")
+    origin: GeoOrigin = Field(
+        default_factory=GeoOrigin,
+        description="latitude and longitude of x = y = 0 (default: Monterey Bay)",
+    )
+    start_time: AwareDatetime = Field(
+        datetime(2025, 6, 1, tzinfo=UTC),
+        description='UTC date and time of sample 0, ISO 8601 (e.g. "2025-06-01T00:00:00Z")',
+    )
 
 
 class SlotSpec(_Section):
@@ -356,6 +373,32 @@ class Task(_Section):
     formation_scale: Number | None = Field(None, gt=0, description="scale of every slot offset")
 
 
+class Metadata(_Section):
+    """Who made a run and how it may be used: the log's ACDD attributes (uuvsim.log_metadata)."""
+
+    title: str = Field("", description="the log's title; default 'uuvsim run of NAME'")
+    summary: str = Field("", description="a paragraph on the data; default from the scenario")
+    keywords: list[str] = Field(
+        [
+            "EARTH SCIENCE > OCEANS > OCEAN CIRCULATION",
+            "underwater glider",
+            "formation control",
+            "simulation",
+        ],
+        description="GCMD keywords and free words",
+    )
+    creator_name: str = Field("uuvsim user", description="who ran the simulation")
+    creator_email: str = Field("", description="their address")
+    creator_url: str = Field("", description="their web page")
+    creator_type: Literal["person", "group", "institution", "position"] = Field("person")
+    institution: str = Field("unknown", description="their institution")
+    project: str = Field("uuvsim simulation", description="the project the run belongs to")
+    naming_authority: str = Field("", description="reverse-DNS namespace of the id")
+    license: str = Field("CC-BY-4.0", description="terms of use of the data")
+    acknowledgement: str = Field("Simulated with uuvsim.", description="credits")
+    metadata_link: str = Field("", description="where more is said")
+
+
 class Scenario(_Section):
     """A whole scenario, validated."""
 
@@ -365,6 +408,7 @@ class Scenario(_Section):
     mission: Mission
     formation: Formation
     vehicles: list[Vehicle] = Field(min_length=1)
+    metadata: Metadata = Field(default_factory=Metadata)
     mpc: MPC
     lan: LAN = LAN()
     faults: dict[str, Fault] = {}

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import types
 import typing
+from datetime import datetime
 
 import annotated_types as at
 from pydantic import BaseModel, RootModel
@@ -106,6 +107,8 @@ def _type(annotation) -> str:
         return f"tables of {_type(args[1])}"
     if isinstance(annotation, type) and issubclass(annotation, BaseModel):
         return "table"
+    if getattr(annotation, "__name__", "") == "AwareDatetime":
+        return "date-time"
     names = {float: "number", int: "integer", str: "string", bool: "boolean"}
     return names.get(annotation, getattr(annotation, "__name__", str(annotation)))
 
@@ -126,6 +129,8 @@ def _default(info) -> str:
         return f"`{list(value)}`" if value else "empty"
     if isinstance(value, dict):
         return "empty" if not value else f"`{value}`"
+    if isinstance(value, datetime):
+        return f"`{value:%Y-%m-%dT%H:%M:%SZ}`"
     return f"`{value:g}`" if isinstance(value, float) else f"`{value}`"
 
 

@@ -160,7 +160,8 @@ def _summary_text(s: dict, run: dict, out: Path) -> str:
     flat = s["min_separation"] or {}
     lines = [
         f"{s['cases']} cases ({run['cases_run']} run now on {run['backend']} in "
-        f"{run['wall_s']:.1f} s, {fmt(run['cases_per_minute'], '.1f')} cases/min): "
+        f"{run['wall_s']:.1f} s, {fmt(run['cases_per_minute'], '.1f')} cases/min, workers' "
+        f"peak memory {fmt(run['worker_peak_rss_mb'], '.0f')} MB): "
         f"{s['completed']} completed, {s['errors']} errors; success rate {fmt(s['success_rate'])}",
         f"  collisions {s['collisions']}; min separation min {fmt(sep.get('min'))}, "
         f"median {fmt(sep.get('median'))} (horizontal only: {s['horizontal_close_approaches']} "

@@ -1,7 +1,7 @@
 """Re-run LOC offline on a run's log: the same measurements and controls, another filter.
 
-The NetCDF log of a run holds, per sample and vehicle, the applied controls (``u_surge``,
-``u_sway``, ``u_yaw``), the dead-reckoned movements of the sample before (``dr_forward``,
+The NetCDF log of a run holds, per sample and vehicle, the applied controls (``v``, ``s``,
+``w``), the dead-reckoned movements of the sample before (``dr_forward``,
 ``dr_lateral``, ``dr_turn``), the measurements (``meas_heading``, ``meas_range`` to ``range_to``,
 ``meas_gps_x``, ``meas_gps_y``) and the truth (``x``, ``y``, ``theta``), so any filter setting can
 be compared with another on identical data, free of the closed loop. The replay runs the filter
@@ -55,8 +55,10 @@ def replay(
     m, n = x.shape
     q0 = np.column_stack([x[0], y[0], th[0]]) if start is None else np.asarray(start)
     ekf = AdaptiveEkf(q0.ravel(), initial_variances(n, initial_sigma), settings)
+    ts = float(ds.attrs["sample_time_s"])
+    # the applied movement per sample, formation units: the filter's control input
     u = np.nan_to_num(
-        np.stack([ds["u_surge"].values, ds["u_sway"].values, ds["u_yaw"].values], axis=-1)
+        np.stack([ds["v"].values * ts / L, ds["s"].values * ts / L, ds["w"].values * ts], axis=-1)
     )
     moved = _dead_reckoning(ds, L, u.shape)
     heading = ds["meas_heading"].values
