@@ -484,6 +484,7 @@ def _compile(compiler: str, source: Path, library: Path, name: str) -> bool:
         handle, partial_name = tempfile.mkstemp(prefix=f".{library.name}.", dir=library.parent)
         os.close(handle)
         partial = Path(partial_name)  # private to this compile, whoever else compiles
+        log.info("compiling %s with %s, once (cached in %s)", name, compiler, library.parent)
         cmd = [compiler, "-O2", "-fPIC", "-shared", str(source), "-o", str(partial), "-lm"]
         subprocess.run(cmd, check=True, capture_output=True)
         os.replace(partial, library)  # atomic: others see all of it or nothing

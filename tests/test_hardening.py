@@ -29,6 +29,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from uuvsim.cli import main
+from uuvsim.errors import EXIT_FORMATION_FAILED
 from uuvsim.scenario import Scenario, scenario_path
 
 PAPER = scenario_path("paper_sect5")
@@ -211,7 +212,7 @@ def test_any_scenario_mutation_runs_or_fails_with_one_line(mutation):
             toml_ok = True
         except (UnicodeDecodeError, tomllib.TOMLDecodeError):
             toml_ok = False
-        if code == 0:
+        if code in (0, EXIT_FORMATION_FAILED):  # it ran (two samples are too few to form)
             assert toml_ok and field is None
             assert json.loads((out / "metrics.json").read_text())["samples"] <= 5
             return
@@ -253,7 +254,9 @@ def test_fuzz_base_runs():
         path = Path(tmp) / "base.toml"
         path.write_text(toml_dumps(BASE))
         code, stderr = run_cli(["run", str(path), "--quiet", "--no-plot", "--out", f"{tmp}/o"])
-        assert code == 0, stderr
+        # it ran to its end, too short to form, and says so
+        assert code == EXIT_FORMATION_FAILED, stderr
+        assert "the initial formation was never reached" in stderr
 
 
 # --- a NaN in the loop ---------------------------------------------------------------------------
@@ -330,7 +333,8 @@ def test_a_nan_in_a_glider_lowctrl_stops_the_mujoco_run_with_a_valid_partial_log
     out, mujoco = tmp_path / "out", scenario_path("paper_sect5_mujoco")
     argv = ["run", str(mujoco), "--quiet", "--no-plot", "--out", str(out)]
     code, stderr = run_cli([*argv, "--set", "mission.samples=6"])
-    lines = stderr.splitlines()
+    # the error is one line; the faults left after the shortened mission are warned about first
+    lines = [line for line in stderr.splitlines() if ": warning: " not in line]
     assert code == 2 and len(lines) == 1, stderr
     assert "sample 3: LOWCTRL command of V2 must be 3 finite numbers" in lines[0]
     with xr.open_dataset(out / "trajectory.nc") as ds:

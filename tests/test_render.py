@@ -218,6 +218,7 @@ def test_live_recorder(plant_kind, tmp_path):
 
 def test_cli_run_with_video(tmp_path):
     from uuvsim.cli import main
+    from uuvsim.errors import EXIT_FORMATION_FAILED
 
     out = tmp_path / "run.mp4"
     code = main(
@@ -241,7 +242,7 @@ def test_cli_run_with_video(tmp_path):
             "100",
         ]
     )
-    assert code == 0
+    assert code == EXIT_FORMATION_FAILED  # six samples are too few to form, and it says so
     assert (tmp_path / "out" / "metrics.json").exists()
     _, frames = _frames(out)
     # 5 samples of Ts = 100 s at 2 frames per 100 simulated s, both ends included

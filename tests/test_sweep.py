@@ -1,5 +1,6 @@
 """Campaigns (uuvsim/campaign/): random faults, cases as data, both backends, stored results."""
 
+import csv
 import json
 import os
 import shutil
@@ -194,6 +195,11 @@ def test_an_interrupted_sweep_resumed_gives_the_same_summary(tmp_path):
     assert summary == (tmp_path / "straight/summary.json").read_text()
     runs = json.loads((cut / "campaign.json").read_text())["runs"]
     assert [r["cases_run"] for r in runs] == [6 - stored]  # the killed run never recorded its end
+    # cases.csv: one value per cell, the faults and settling in columns of their own
+    with open(cut / "cases.csv", newline="") as fh:
+        table = list(csv.DictReader(fh))
+    assert {"fault_r1_kind", "fault_r3_vehicle", "settling_1"} <= set(table[0])
+    assert not any(str(v).startswith(("[", "{")) for row in table for v in row.values())
 
 
 def test_kept_logs_are_sent_back_by_the_workers(tmp_path):

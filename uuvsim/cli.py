@@ -48,6 +48,8 @@ def main(argv: list[str] | None = None) -> int:
         level=logging.INFO if args.verbose else logging.WARNING,
         format="%(levelname)s %(name)s: %(message)s",
     )
+    # the first run's solver compile takes seconds: say so, rather than seem to hang
+    logging.getLogger("controllers.compiled_sqp").setLevel(logging.INFO)
     try:
         return int(args.handler(args) or 0)
     except UserError as err:

@@ -2,13 +2,15 @@
 
 Every error a user can cause (a malformed scenario, an unknown vehicle, a missing file, a NaN in
 the state) is raised as a :class:`UserError`; the CLI turns it into one line on stderr and exit
-code 2. A campaign whose every case ran but some ended in an error exits with 3.
+code 2. A campaign whose every case ran but some ended in an error exits with 3; a run that
+completed but collided, or never formed or re-formed, with 4.
 """
 
 from __future__ import annotations
 
 EXIT_USER_ERROR = 2  #: bad input: one line on stderr, nothing run
 EXIT_CASES_FAILED = 3  #: a campaign that completed with errors: some cases have no result
+EXIT_FORMATION_FAILED = 4  #: a run that completed, but collided or never (re-)formed
 
 
 class UserError(Exception):

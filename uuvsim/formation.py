@@ -104,6 +104,21 @@ class FormationTree:
         """Desired (x, y, theta) of ``slot`` in its parent's frame."""
         return np.array(self.slots[slot].offset, dtype=float)
 
+    def positions(self) -> dict[int, np.ndarray]:
+        """Every slot's pose (x, y, theta) in the root slot's frame, its offsets composed."""
+        pose = {self.root: np.zeros(3)}
+        order = [self.root]
+        while order:
+            s = order.pop(0)
+            for c in self.children(s):
+                p, off = pose[s], self.offset(c)
+                cth, sth = np.cos(p[2]), np.sin(p[2])
+                pose[c] = p + np.array(
+                    [cth * off[0] - sth * off[1], sth * off[0] + cth * off[1], off[2]]
+                )
+                order.append(c)
+        return pose
+
     def scaled(self, factor: float) -> FormationTree:
         """The same shape with every offset's position scaled by ``factor`` (a TASK change)."""
         return FormationTree(

@@ -110,6 +110,9 @@ def acdd_attributes(result, metrics: dict) -> dict:
         "product_version": uuvsim.__version__,
         "references": "A coordination architecture for UUV fleets (the architecture simulated)",
         "metadata_link": meta.metadata_link,
+        "sea_name": meta.sea_name,
+        "wmo_id": meta.wmo_id,
+        "vehicle_model": ",".join(sorted({v.model for v in sc.vehicles})),
     }
 
 

@@ -10,8 +10,8 @@ class Progress:
     """Count finished items of ``total`` and say how long the rest will take.
 
     On a terminal this is a tqdm bar. Otherwise (output to a file, a CI log) it prints one line
-    every ``every_s`` seconds and at the end, with the estimated time left, so that a log holds
-    no bar's control characters.
+    every ``every_s`` seconds, with the estimated time left, and one at the end if it printed any,
+    so that a log holds no bar's control characters.
 
     Parameters
     ----------
@@ -32,6 +32,7 @@ class Progress:
         self.done = 0
         self.t0 = self.last = time.monotonic()
         self.bar = None
+        self.printed = False
         if self.enabled and sys.stderr.isatty():
             from tqdm import tqdm
 
@@ -42,10 +43,12 @@ class Progress:
         self.done += n
         if self.bar is not None:
             self.bar.update(n)
-        elif self.enabled and (
-            time.monotonic() - self.last >= self.every_s or self.done == self.total
-        ):
+            return
+        due = time.monotonic() - self.last >= self.every_s
+        # the closing line only after a periodic one: a short job stays silent
+        if self.enabled and (due or (self.done == self.total and self.printed)):
             self.last = time.monotonic()
+            self.printed = True
             print(self.line(), file=sys.stderr, flush=True)
 
     def line(self) -> str:

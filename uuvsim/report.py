@@ -208,6 +208,28 @@ def _max_error_after(errors, mask, result) -> float | None:
     return float(np.nanmax(masked)) if masked.size else None
 
 
+def formation_failures(metrics: dict) -> list[str]:
+    """What went wrong with the formation in a completed run, in words (empty: nothing).
+
+    A collision is two vehicles, faulty ones included, closer in 3-D than the collision distance;
+    a formation not reached at the start, or not re-formed after a reconfiguration, by the end.
+    """
+    problems = []
+    if metrics["min_separation_3d"] < metrics["collision_distance"]:
+        problems.append(
+            f"COLLISION: two vehicles came within {metrics['min_separation_3d']:.3f} of each "
+            f"other in 3-D (collision distance {metrics['collision_distance']})"
+        )
+    if metrics["initial_settling_samples"] is None:
+        problems.append("the initial formation was never reached")
+    for r in metrics["reconfigurations"]:
+        if r["settling_samples"] is None:
+            problems.append(
+                f"the formation never re-formed after the reconfiguration at k={r['k']}"
+            )
+    return problems
+
+
 def write_outputs(result: RunResult, out_dir: Path, plot: bool = True) -> dict:
     """Write ``metrics.json``, the NetCDF log and the plot into ``out_dir``; return the metrics."""
     out_dir = Path(out_dir)

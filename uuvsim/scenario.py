@@ -397,6 +397,11 @@ class Metadata(_Section):
     license: str = Field("CC-BY-4.0", description="terms of use of the data")
     acknowledgement: str = Field("Simulated with uuvsim.", description="credits")
     metadata_link: str = Field("", description="where more is said")
+    sea_name: str = Field(
+        "",
+        description="NCEI sea name of the area, for the glider DAC (Coastal Waters of California)",
+    )
+    wmo_id: str = Field("", description="the gliders' WMO id, for the glider DAC")
 
 
 class Scenario(_Section):
@@ -419,6 +424,11 @@ class Scenario(_Section):
     surface: Surface = Surface()
     tasks: list[Task] = []
     current: CurrentConfig | None = None
+    allow: list[Literal["close_start", "close_slots", "fast_v0"]] = Field(
+        [],
+        description="checks to waive on purpose: vehicles starting closer than the collision "
+        "distance, slots closer than the safety distance, a V0 faster than mpc.v_max",
+    )
     source: str = Field("<memory>", exclude=True)
 
     @model_validator(mode="before")
@@ -466,6 +476,52 @@ class Scenario(_Section):
                 )
         return self
 
+    def warnings(self) -> list[str]:
+        """What is valid but probably not meant: faults that start after the mission's end.
+
+        Not errors, because shortening a mission with ``--set mission.samples=N`` is how one
+        looks at its start; the commands print them.
+        """
+        return [
+            f"faults.{name}.start: {f.start} is not before the mission's end (mission.samples = "
+            f"{self.mission.samples}): the fault is never injected"
+            for name, f in self.faults.items()
+            if f.enabled and f.start >= self.mission.samples
+        ]
+
+    @model_validator(mode="after")
+    def _flyable(self):
+        # what a run would accept and then fly into the ground: waived with `allow` on purpose
+        d = self.mpc.collision_distance
+        if "close_start" not in self.allow:
+            for i, j, gap in _close_pairs([v.initial[:2] for v in self.vehicles], d):
+                raise _FieldError(
+                    ("vehicles", j, "initial"),
+                    f"expected at least the collision distance {d:g} from {self.vehicles[i].name}, "
+                    f'got {gap:.3f} (allow = ["close_start"] to start so on purpose)',
+                )
+        if "close_slots" not in self.allow:
+            from uuvsim.patterns import safety_distance_of
+
+            safety = safety_distance_of(self.mpc.model_dump())
+            poses = self.formation.tree().positions()
+            ids = sorted(poses)
+            for i, j, gap in _close_pairs([poses[s][:2] for s in ids], safety):
+                index = [s.id for s in self.formation.slots].index(ids[j])
+                raise _FieldError(
+                    ("formation", "slots", index, "offset"),
+                    f"expected slot {ids[j]} at least the safety distance {safety:.3f} of (22) "
+                    f'from slot {ids[i]}, got {gap:.3f} (allow = ["close_slots"] to fly it '
+                    "on purpose)",
+                )
+        if "fast_v0" not in self.allow and self.mission.v0.speed > self.mpc.v_max:
+            raise _FieldError(
+                ("mission", "v0", "speed"),
+                f"expected at most mpc.v_max = {self.mpc.v_max:g}, which the vehicles can fly, "
+                f'got {self.mission.v0.speed:g} (allow = ["fast_v0"] on purpose)',
+            )
+        return self
+
     @property
     def vehicle_names(self) -> list[str]:
         """Vehicle names in sequence order."""
@@ -481,6 +537,15 @@ class Scenario(_Section):
         for i, v in enumerate(self.vehicles):
             out[v.slot if v.slot is not None else i + 1] = i + 1
         return out
+
+
+def _close_pairs(points, limit: float):
+    """(i, j, distance) of every pair of ``points`` closer than ``limit``, i < j."""
+    for j in range(len(points)):
+        for i in range(j):
+            gap = math.dist(points[i], points[j])
+            if gap < limit - 1e-9:
+                yield i, j, gap
 
 
 class _FieldError(ValueError):
@@ -626,7 +691,37 @@ def _with_base(data: dict, path: Path, source: str, seen: tuple) -> dict:
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(str(base_path), "", f"expected valid TOML: {err}") from None
     base_data = _with_base(base_data, base_path, str(base_path), seen + (base_path,))
-    return _merge(base_data, data)
+    return _merge(_without_replaced(base_data, data), data)
+
+
+#: Alternatives of which a file gives one: (table or None for the top level, one, the other).
+ALTERNATIVES = (
+    ("formation", ("slots",), ("pattern", "spacing")),
+    (None, ("vehicles",), ("fleet",)),
+)
+
+
+def _without_replaced(base: dict, over: dict) -> dict:
+    """``base`` without what ``over`` replaces by its alternative (``pattern`` for ``slots``...).
+
+    So a scenario can base on one with explicit slots and give a pattern, or the other way round.
+    """
+    base = dict(base)
+    for table, one, other in ALTERNATIVES:
+        b = base.get(table) if table else base
+        o = over.get(table) if table else over
+        if not isinstance(b, dict) or not isinstance(o, dict):
+            continue
+        b = dict(b)
+        for given, dropped in ((one, other), (other, one)):
+            if any(k in o for k in given):
+                for k in dropped:
+                    b.pop(k, None)
+        if table:
+            base[table] = b
+        else:
+            base = b
+    return base
 
 
 def load_scenario(path: str | Path, overrides: list[str] = ()) -> Scenario:

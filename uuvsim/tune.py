@@ -552,6 +552,7 @@ def tune(
     dt: float = LOWCTRL_DT,
     heading_grid: tuple = (HEADING_KP, HEADING_KD, HEADING_TI),
     speed_grid: tuple = (SPEED_KP, SPEED_TI, SPEED_TAU),
+    stage=None,
 ) -> TuneResult:
     """Linearise the glider, design LOWCTRL's gains and check them on the MuJoCo plant.
 
@@ -565,6 +566,8 @@ def tune(
         Candidates of the heading PID [rad/rad, rad s/rad, s].
     speed_grid : (kp values, integral times, pre-filter times)
         Candidates of the speed PI [cc s/m, s, s].
+    stage : callable, optional
+        Called with a few words as each stage begins (the whole takes about a minute).
 
     Returns
     -------
@@ -575,6 +578,8 @@ def tune(
     UserError
         No candidate meets the margins (a changed model may need other design grids).
     """
+    stage = stage or (lambda words: None)
+    stage("trimming the glider in steady dive and climb on MuJoCo")
     trims = {d: trim(vehicle, d) for d in ("dive", "climb")}
     models = {d: linearise(t, dt) for d, t in trims.items()}
     closed = {d: close_pitch_loop(m) for d, m in models.items()}
@@ -591,6 +596,7 @@ def tune(
     ff_slope = 2 * dive.horizontal_speed / k_h**2  # d/dv of (v / k_h)^2 at the trim, cc/(m/s)
     turn_gain = float(np.real(heading_ch["dive"][1].dcgain()))  # yaw rate per rudder, 1/s
 
+    stage("designing the speed loop on the linearised glider")
     speed_found = _speed_candidates(speed_ch, ff_slope, dt, speed_grid)
     if not speed_found:
         raise UserError(f"tune {vehicle}: no speed PI meets the margins; widen the speed grid")
@@ -604,7 +610,9 @@ def tune(
         max_pump_cc=MAX_PUMP_CC,
     )
 
+    stage("designing the heading loop")
     heading_found = _heading_candidates(heading_ch, dt, heading_grid)
+    stage("checking the heading candidates with 30 deg steps on MuJoCo")
     if not heading_found:
         raise UserError(f"tune {vehicle}: no heading PID meets the margins; widen the heading grid")
     chosen, nonlinear = None, None
@@ -630,6 +638,7 @@ def tune(
         chosen["response"],
         nonlinear[:2],
     )
+    stage("checking the speed loop with a step on MuJoCo")
     t, y, _ = speed_step(gains, vehicle=vehicle)
     speed = Loop(
         sp["gm"],

@@ -152,16 +152,9 @@ def check_folder(out: Path, resume: bool = False) -> None:
         If it cannot be created or written, holds a campaign that ``resume`` is not asked to
         finish (its results are never overwritten), or holds none to resume.
     """
-    out = Path(out)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / f".write-test-{os.getpid()}"
-        probe.write_bytes(b"")
-        probe.unlink()
-    except OSError as err:
-        raise UserError(
-            f"--out {out}: expected a folder that can be written: {err.strerror}"
-        ) from None
+    from uuvsim.commands import writable_folder
+
+    out = writable_folder(out)
     holds = (out / ROWS_NAME).exists() or (out / INFO_NAME).exists()
     if holds and not resume:
         raise UserError(

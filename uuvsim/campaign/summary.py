@@ -80,17 +80,41 @@ def summarize(rows: list[dict]) -> dict:
     }
 
 
+def flat_row(row: dict) -> dict:
+    """A row as ``cases.csv`` holds it: one value per column, no JSON inside a cell.
+
+    ``settling`` becomes ``settling_1``, ``settling_2`` ... (one per reconfiguration, empty:
+    never), ``faults`` becomes ``fault_<name>_<field>``; the fleet's slots and the traceback stay
+    in ``cases.json`` only.
+    """
+    flat = {}
+    for key, value in row.items():
+        if key in ("traceback", "fleet"):
+            continue
+        if key == "settling" and value:
+            for i, samples in enumerate(json.loads(value), 1):
+                flat[f"settling_{i}"] = "" if samples is None else samples
+        elif key == "faults" and value:
+            for name, fault in json.loads(value).items():
+                for field, v in fault.items():
+                    flat[f"fault_{name}_{field}"] = "" if v is None else v
+        elif key not in ("settling", "faults"):
+            flat[key] = value
+    return flat
+
+
 def write_results(rows: list[dict], summary: dict, out: Path, plot: bool = True) -> list[Path]:
     """``cases.csv``, ``cases.json``, ``summary.json`` and the plots into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
+    flat = [flat_row(r) for r in rows]
     columns: list[str] = []
-    for r in rows:
-        columns += [k for k in r if k not in columns and k != "traceback"]
+    for r in flat:
+        columns += [k for k in r if k not in columns]
     written = [out / "cases.csv", out / "cases.json", out / "summary.json"]
     with open(written[0], "w", newline="", encoding="utf-8") as fh:
         writer = csv.DictWriter(fh, columns, extrasaction="ignore")
         writer.writeheader()
-        writer.writerows(rows)
+        writer.writerows(flat)
     written[1].write_text(json.dumps(rows, indent=1, default=str), encoding="utf-8")
     written[2].write_text(json.dumps(summary, indent=1), encoding="utf-8")
     if plot:

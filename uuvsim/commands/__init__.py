@@ -13,6 +13,7 @@ COMMANDS = {
     "tune": "tune",
     "render": "render",
     "scenario": "scenario",
+    "export": "export",
 }
 
 
@@ -23,3 +24,42 @@ def add_overrides(
     parser.add_argument(
         "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help=help
     )
+
+
+def writable_folder(path, option: str = "--out"):
+    """Create the output folder ``path`` and prove it writable, before any work is done.
+
+    Raises
+    ------
+    uuvsim.errors.UserError
+        One line naming ``option``, the path and why it cannot be written.
+    """
+    import os
+    from pathlib import Path
+
+    from uuvsim.errors import UserError
+
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / f".write-test-{os.getpid()}"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as err:
+        raise UserError(
+            f"{option} {folder}: expected a folder that can be written: {err.strerror}"
+        ) from None
+    return folder
+
+
+def writable_file(path, option: str = "--out"):
+    """Check that the output file ``path`` can be written (its folder created), before any work."""
+    from pathlib import Path
+
+    from uuvsim.errors import UserError
+
+    file = Path(path)
+    if file.is_dir():
+        raise UserError(f"{option} {file}: expected a file name, got a folder")
+    writable_folder(file.parent if str(file.parent) else ".", option)
+    return file

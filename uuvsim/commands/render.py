@@ -4,9 +4,8 @@ from __future__ import annotations
 
 import inspect
 import sys
-from pathlib import Path
 
-from uuvsim.commands import add_overrides
+from uuvsim.commands import add_overrides, writable_file
 
 HELP = "run a scenario and render a video of it (H.264 MP4, offscreen)"
 
@@ -111,6 +110,8 @@ def run(args) -> int:
     """Run the command."""
     from tqdm import tqdm
 
+    from uuvsim.progress import Progress
+
     # The backend must be chosen before anything loads OpenGL.
     from uuvsim.render import LiveRecorder, render_result, select_backend
 
@@ -127,13 +128,13 @@ def run(args) -> int:
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
     scenario = load_scenario(scenario_path(args.scenario), overrides)
-    out = Path(args.out)
+    out = writable_file(args.out)
     sim = Simulation(scenario)
     # A MuJoCo run is rendered live from its plant (true attitudes, control surfaces); a
     # kinematic run from its record afterwards, interpolated between samples, which is smoother
     # than the one pose per sample the kinematic plant has at each tick.
     live = "on_tick" in inspect.signature(sim.run).parameters and live_video(scenario)
-    sim_bar = tqdm(total=scenario.mission.samples, desc="simulate", unit="sample", disable=not show)
+    sim_bar = Progress(scenario.mission.samples, "simulate", "sample", enabled=not args.quiet)
     frame_bar = tqdm(desc="render", unit="frame", disable=not show)
     try:
         if live:

@@ -6,7 +6,7 @@ import json
 import sys
 from pathlib import Path
 
-from uuvsim.commands import add_overrides
+from uuvsim.commands import add_overrides, writable_file, writable_folder
 
 HELP = "run a scenario headless and write metrics.json, trajectory.nc and plots"
 
@@ -36,11 +36,10 @@ def add_arguments(parser) -> None:
 
 
 def run(args) -> int:
-    """Run the command."""
-    from tqdm import tqdm
-
-    from uuvsim.errors import SimulationError
-    from uuvsim.report import write_outputs
+    """Run the command: 0 if the fleet formed without collision, 4 if not, 130 if interrupted."""
+    from uuvsim.errors import EXIT_FORMATION_FAILED, SimulationError
+    from uuvsim.progress import Progress
+    from uuvsim.report import formation_failures, write_outputs
     from uuvsim.scenario import load_scenario, scenario_path
     from uuvsim.simulation import Simulation
 
@@ -48,7 +47,11 @@ def run(args) -> int:
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
     scenario = load_scenario(scenario_path(args.scenario), overrides)
-    out = Path(args.out)
+    out = writable_folder(args.out)  # before any work: a run's results are never lost
+    if args.video:
+        writable_file(args.video, "--video")
+    for warning in scenario.warnings():
+        print(f"uuvsim run: warning: {scenario.source}: {warning}", file=sys.stderr)
     recorder = video_options = None
     if args.video:
         # The OpenGL backend must be chosen before the plant loads MuJoCo.
@@ -62,12 +65,7 @@ def run(args) -> int:
         if live_video(scenario):
             recorder = LiveRecorder(args.video, video_options)
     sim = Simulation(scenario)
-    bar = tqdm(
-        total=scenario.mission.samples,
-        desc=scenario.name,
-        unit="sample",
-        disable=args.quiet or not sys.stderr.isatty(),
-    )
+    bar = Progress(scenario.mission.samples, scenario.name, "sample", enabled=not args.quiet)
     video = None
     try:
         if recorder is not None:
@@ -96,20 +94,27 @@ def run(args) -> int:
     if result.interrupted:
         print(f"uuvsim run: {result.interrupted}; partial log written to {out}", file=sys.stderr)
         return 130
-    return 0
+    problems = formation_failures(metrics)
+    for problem in problems:
+        print(f"uuvsim run: {problem}", file=sys.stderr)
+    return EXIT_FORMATION_FAILED if problems else 0
+
+
+def _after(samples: int | None, done: str) -> str:
+    return f"never {done}" if samples is None else f"{done} after {samples} samples"
 
 
 def _summary(metrics: dict, out: Path) -> str:
     lines = [
         f"{metrics['scenario']}: {metrics['samples']} samples in {metrics['wall_s']:.2f} s wall",
-        f"  initial formation reached after {metrics['initial_settling_samples']} samples; "
-        f"min separation {metrics['min_separation']:.3f} (collision distance "
-        f"{metrics['collision_distance']})",
+        f"  initial formation {_after(metrics['initial_settling_samples'], 'reached')}; "
+        f"min separation {metrics['min_separation']:.3f}, in 3-D "
+        f"{metrics['min_separation_3d']:.3f} (collision distance {metrics['collision_distance']})",
     ]
     for r in metrics["reconfigurations"]:
         lines.append(
             f"  k={r['k']}: {r['cause']} ({r['kind']} fault of {r['vehicle']}) -> slots "
-            f"{json.dumps(r['slots'])}; re-formed after {r['settling_samples']} samples"
+            f"{json.dumps(r['slots'])}; {_after(r['settling_samples'], 're-formed')}"
         )
     mpc = metrics["mpc"]
     lines.append(

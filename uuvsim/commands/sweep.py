@@ -67,7 +67,7 @@ def run(args) -> int:
     from uuvsim.campaign.store import check_folder
     from uuvsim.errors import EXIT_CASES_FAILED, UserError
     from uuvsim.progress import Progress
-    from uuvsim.scenario import scenario_path
+    from uuvsim.scenario import load_scenario, scenario_path
 
     if args.seeds < 1:
         raise UserError(f"--seeds: expected a positive integer, got {args.seeds}")
@@ -78,7 +78,11 @@ def run(args) -> int:
     out = args.resume or args.out
     if out is None:
         raise UserError("--out: expected an output folder (or --resume DIR)")
+    base = load_scenario(scenario_path(args.scenario), args.overrides)  # a bad file: exit 2
     check_folder(Path(out), resume=bool(args.resume))  # before any work: results never lost
+    if not args.quiet:
+        for warning in base.warnings():
+            print(f"sweep: warning: {base.source}: {warning}", file=sys.stderr)
     spec = parse_fault_spec(args.random_faults) if args.random_faults else None
     fleets = parse_fleet_spec(args.random_fleets) if args.random_fleets else None
     if not args.quiet:

@@ -24,13 +24,23 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     """Run the command."""
+    import sys
+    import time
     import warnings
 
+    from uuvsim.commands import writable_folder
     from uuvsim.tune import tune, write_outputs
 
+    writable_folder(args.out)  # before the minute of design and checks
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # python-control's notes on its frequency grids
-        result = tune(args.vehicle)
+        t0 = time.monotonic()
+        result = tune(
+            args.vehicle,
+            stage=lambda words: print(
+                f"tune: {words} ({time.monotonic() - t0:.0f} s)", file=sys.stderr, flush=True
+            ),
+        )
         files = write_outputs(result, args.out)
     g = result.gains
     print(f"LOWCTRL gains for {g.vehicle} (sample time {g.dt} s)")
