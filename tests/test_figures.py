@@ -33,3 +33,38 @@ def test_depth_and_lan_series_when_recorded(paper_run, tmp_path):
     assert set(written) == set(FIGURE_FILES)
     assert all(p.stat().st_size > 10_000 for p in written.values())
     assert getattr(result.record, "lan_bytes", None) is None  # the shared run is untouched
+
+
+def test_a_fleet_of_fifty_gets_a_colour_bar_not_a_legend_and_no_warning(tmp_path):
+    import warnings
+
+    import matplotlib.pyplot as plt
+
+    from uuvsim.figures import vehicle_colours, vehicle_key
+    from uuvsim.plots import plot_trajectories
+    from uuvsim.scenario import load_scenario, scenario_path
+    from uuvsim.simulation import Simulation
+
+    result = Simulation(load_scenario(scenario_path("wedge50"), ["mission.samples=3"])).run()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a legend too tall for tight_layout warned here
+        write_figures(result, tmp_path)
+        plot_trajectories(result, tmp_path / "trajectories.png")
+    names = [f"V{i}" for i in range(1, 51)]
+    fig, ax = plt.subplots()
+    for i, colour in enumerate(vehicle_colours(50)):
+        ax.plot([0, 1], [i, i], color=colour, label=names[i])
+    ax.axhline(0.5, label="tolerance")
+    vehicle_key(fig, ax, names)
+    assert len(fig.axes) == 2  # the colour bar
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["tolerance"]
+    plt.close(fig)
+
+
+def test_nearby_snapshots_share_one_label(paper_run):
+    from uuvsim.plots import _snapshot_labels
+
+    result, _ = paper_run
+    labels = dict(_snapshot_labels(result, result.record.q[: result.record.samples]))
+    assert labels[55] == "k=55/60" and labels[60] is None
+    assert labels[0] == "k=0"

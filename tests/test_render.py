@@ -82,6 +82,21 @@ def test_events_tell_the_story(paper_run):
     assert [k for k, kind in events if kind == "rearranged"] == [60, 100]
 
 
+def test_the_video_tells_when_the_fleet_formed_as_the_metrics_count_it(paper_run):
+    result, metrics = paper_run
+    tolerance = result.scenario.formation.tolerance
+    formed = [
+        e.text
+        for e in events_of_record(result.record, result.injector.specs, tolerance)
+        if e.kind == "formed"
+    ]
+    expected = [f"formed after {metrics['initial_settling_samples']} samples"]
+    expected += [
+        f"re-formed after {r['settling_samples']} samples" for r in metrics["reconfigurations"]
+    ]
+    assert formed == expected
+
+
 def test_tiny_render_reads_back(paper_run, tmp_path):
     result, _ = paper_run
     out = tmp_path / "tiny.mp4"

@@ -58,3 +58,24 @@ def test_the_committed_gains_meet_the_margins():
     design = load_gains().design
     assert design["heading"]["phase_margin_deg"] > 0 and design["heading"]["gain_margin_db"] > 0
     assert design["speed"]["phase_margin_deg"] > 0 and design["speed"]["gain_margin_db"] > 0
+
+
+def test_design_targets_are_met_and_recorded(result):
+    targets = T.DesignTargets(phase_margin_deg=60.0, max_bandwidth_rad_s=0.1)
+    assert targets.meets(gm=10.0, pm=61.0, wc=0.05)
+    assert not targets.meets(gm=10.0, pm=59.0, wc=0.05)  # phase margin
+    assert not targets.meets(gm=10.0, pm=61.0, wc=0.2)  # too fast
+    assert not T.DesignTargets(gain_margin_db=12.0).meets(gm=11.0, pm=80.0, wc=0.05)
+    assert result.gains.design["targets"]["phase_margin_deg"] == T.MIN_PHASE_MARGIN_DEG
+
+
+def test_run_flies_a_gains_file_given_on_the_command_line(tmp_path, capsys):
+    from uuvsim.cli import main
+
+    argv = ["run", "paper_sect5_mujoco", "--quiet", "--no-plot", "--set", "mission.samples=2"]
+    assert main([*argv, "--out", str(tmp_path / "a"), "--gains", str(tmp_path / "none.json")]) == 2
+    assert "--gains" in capsys.readouterr().err
+    broken = tmp_path / "broken.json"
+    broken.write_text("{ not json")
+    assert main([*argv, "--out", str(tmp_path / "b"), "--gains", str(broken)]) == 2
+    assert str(broken) in capsys.readouterr().err  # it is this file that was loaded

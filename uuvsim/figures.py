@@ -37,6 +37,35 @@ def _pyplot():
     return plt
 
 
+LEGEND_MAX = 12  #: vehicles named in a legend; a larger fleet gets a colour bar of numbers
+
+
+def vehicle_colours(n: int) -> list:
+    """One colour per vehicle: the ten of tab10 for a small fleet, a viridis ramp beyond."""
+    plt = _pyplot()
+    if n <= 10:
+        return [plt.get_cmap("tab10")(i) for i in range(n)]
+    return [plt.get_cmap("viridis")(i / max(n - 1, 1)) for i in range(n)]
+
+
+def vehicle_key(fig, ax, names: list[str], extra_legend: bool = True) -> None:
+    """Name the vehicles: a legend beside the axes, or for a large fleet a colour bar.
+
+    A 50-vehicle legend would run off the figure; a colour bar of vehicle numbers reads at any
+    size (the colours are :func:`vehicle_colours`). Other labelled lines stay in a legend.
+    """
+    plt = _pyplot()
+    if len(names) <= LEGEND_MAX:
+        ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=7)
+        return
+    norm = plt.Normalize(1, len(names))
+    bar = fig.colorbar(plt.cm.ScalarMappable(norm=norm, cmap="viridis"), ax=ax, pad=0.01)
+    bar.set_label("vehicle number", fontsize=8)
+    named = [h for h in ax.get_lines() if not h.get_label().startswith(("_", *names))]
+    if extra_legend and named:
+        ax.legend(handles=named, loc="upper right", fontsize=7)
+
+
 def _time(result) -> tuple[np.ndarray, int]:
     m = result.record.samples
     return np.arange(m) * result.units.sample_s, m
@@ -90,9 +119,10 @@ def plot_formation_error(result, path) -> Path:
     t, m = _time(result)
     err = np.maximum(rec.error[:m], ERROR_FLOOR) * units.length_m
     normal = rec.fault_state[:m] == 0
-    fig, ax = plt.subplots(figsize=(8, 3.6), dpi=120)
+    fig, ax = plt.subplots(figsize=(8, 3.6), dpi=120, layout="constrained")
+    colours = vehicle_colours(len(rec.names))
     for i, name in enumerate(rec.names):
-        colour = f"C{i % 10}"
+        colour = colours[i]
         ax.plot(t, np.where(normal[:, i], err[:, i], np.nan), color=colour, lw=1.3, label=name)
         ax.plot(t, np.where(~normal[:, i], err[:, i], np.nan), color=colour, lw=1.0, alpha=0.35)
     tol = result.scenario.formation.tolerance * units.length_m
@@ -106,8 +136,7 @@ def plot_formation_error(result, path) -> Path:
     ax.set_xlim(t[0], t[-1] if m > 1 else 1.0)
     ax.set_title(f"{result.scenario.name}: formation error (faint: in fault)")
     ax.grid(alpha=0.3)
-    ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=7)
-    fig.tight_layout()
+    vehicle_key(fig, ax, rec.names)
     fig.savefig(path)
     plt.close(fig)
     return Path(path)
@@ -127,9 +156,10 @@ def plot_depth(result, path) -> Path | None:
     plt = _pyplot()
     rec = result.record
     t, m = _time(result)
-    fig, ax = plt.subplots(figsize=(8, 3.6), dpi=120)
+    fig, ax = plt.subplots(figsize=(8, 3.6), dpi=120, layout="constrained")
+    colours = vehicle_colours(len(rec.names))
     for i, name in enumerate(rec.names):
-        ax.plot(t, np.asarray(depth)[:m, i], color=f"C{i % 10}", lw=1.2, label=name)
+        ax.plot(t, np.asarray(depth)[:m, i], color=colours[i], lw=1.2, label=name)
     _mark_events(ax, result)
     ax.invert_yaxis()  # depth positive down, drawn down
     ax.set_xlabel("time [s]")
@@ -137,8 +167,7 @@ def plot_depth(result, path) -> Path | None:
     ax.set_xlim(t[0], t[-1] if m > 1 else 1.0)
     ax.set_title(f"{result.scenario.name}: depth")
     ax.grid(alpha=0.3)
-    ax.legend(loc="center left", bbox_to_anchor=(1.0, 0.5), fontsize=7)
-    fig.tight_layout()
+    vehicle_key(fig, ax, rec.names)
     fig.savefig(path)
     plt.close(fig)
     return Path(path)

@@ -293,7 +293,7 @@ class Simulation:
         """
         sc = self.scenario
         samples = sc.mission.samples
-        record = RunRecord(self.names, samples)
+        record = self.record = RunRecord(self.names, samples)  # the hooks read it as it fills
         reconfigs: list[Reconfiguration] = []
         drops: list[DropEvent] = []
         n = len(self.names)

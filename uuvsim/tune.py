@@ -33,7 +33,7 @@ True
 from __future__ import annotations
 
 import itertools
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import control as ct
@@ -90,6 +90,34 @@ SPEED_KP = (100.0, 200.0, 400.0, 700.0, 1000.0, 1500.0)  # cc/(m/s)
 SPEED_TI = (10.0, 20.0, 40.0, 80.0)  # s
 SPEED_TAU = (0.0, 5.0, 10.0, 20.0)  # s, reference pre-filter (the pump's own step overshoots)
 SPEED_SETTLING = 0.05  # settling band of the speed step (2 % of 0.05 m/s is below the noise)
+
+
+@dataclass(frozen=True)
+class DesignTargets:
+    """What a design must meet (``uuvsim tune --phase-margin ... --max-bandwidth ...``).
+
+    Attributes
+    ----------
+    phase_margin_deg, gain_margin_db : float
+        The least margins, worst over dive and climb.
+    overshoot_pct : float
+        The largest overshoot of the linear steps.
+    nonlinear_overshoot_pct : float
+        The largest overshoot of the 30 deg heading step flown on MuJoCo.
+    max_bandwidth_rad_s : float or None
+        The highest crossover frequency of either loop (None: any).
+    """
+
+    phase_margin_deg: float = MIN_PHASE_MARGIN_DEG
+    gain_margin_db: float = MIN_GAIN_MARGIN_DB
+    overshoot_pct: float = MAX_LINEAR_OVERSHOOT
+    nonlinear_overshoot_pct: float = MAX_NONLINEAR_OVERSHOOT
+    max_bandwidth_rad_s: float | None = None
+
+    def meets(self, gm: float, pm: float, wc: float) -> bool:
+        """Whether loop margins and crossover meet the targets."""
+        fast = self.max_bandwidth_rad_s is not None and wc > self.max_bandwidth_rad_s
+        return pm >= self.phase_margin_deg and gm >= self.gain_margin_db and not fast
 
 
 @dataclass
@@ -381,7 +409,9 @@ def step_figures(
     )
 
 
-def _heading_candidates(channels: dict, dt: float, grid: tuple) -> list[dict]:
+def _heading_candidates(
+    channels: dict, dt: float, grid: tuple, targets: DesignTargets
+) -> list[dict]:
     """Heading PIDs meeting the margins, fastest linear settling first."""
     found = []
     for kp, kd, ti in itertools.product(*grid):
@@ -394,14 +424,14 @@ def _heading_candidates(channels: dict, dt: float, grid: tuple) -> list[dict]:
                 break
             gm, pm, w = margins(loop)
             worst_gm, worst_pm, wc = min(worst_gm, gm), min(worst_pm, pm), max(wc, w)
-        if not ok or worst_pm < MIN_PHASE_MARGIN_DEG or worst_gm < MIN_GAIN_MARGIN_DB:
+        if not ok or not targets.meets(worst_gm, worst_pm, wc):
             continue
         p_psi, p_r = channels["dive"]
         loop = _pi(kp, ki, dt) * p_psi + kd * p_r
         closed = _pi(kp, ki, dt) * p_psi * ct.feedback(1, loop)
         t, y = _linear_step(closed, HEADING_RUN, HEADING_STEP_DEG)
         figures = step_figures(t, y, HEADING_STEP_DEG)
-        if figures.overshoot > MAX_LINEAR_OVERSHOOT or not np.isfinite(figures.settling_time):
+        if figures.overshoot > targets.overshoot_pct or not np.isfinite(figures.settling_time):
             continue
         found.append(
             {
@@ -419,7 +449,9 @@ def _heading_candidates(channels: dict, dt: float, grid: tuple) -> list[dict]:
     return found
 
 
-def _speed_candidates(channels: dict, ff_slope: float, dt: float, grid: tuple) -> list[dict]:
+def _speed_candidates(
+    channels: dict, ff_slope: float, dt: float, grid: tuple, targets: DesignTargets
+) -> list[dict]:
     """Speed PIs meeting the margins, fastest linear settling first."""
     found = []
     for kp, ti, tau in itertools.product(*grid):
@@ -432,14 +464,14 @@ def _speed_candidates(channels: dict, ff_slope: float, dt: float, grid: tuple) -
                 break
             gm, pm, w = margins(loop)
             worst_gm, worst_pm, wc = min(worst_gm, gm), min(worst_pm, pm), max(wc, w)
-        if not ok or worst_pm < MIN_PHASE_MARGIN_DEG or worst_gm < MIN_GAIN_MARGIN_DB:
+        if not ok or not targets.meets(worst_gm, worst_pm, wc):
             continue
         p_v = channels["dive"]
         c = _pi(kp, ki, dt)
         closed = _prefilter(tau, dt) * (c + ff_slope) * p_v * ct.feedback(1, c * p_v)
         t, y = _linear_step(closed, SPEED_RUN, SPEED_STEP)
         figures = step_figures(t, y, SPEED_STEP, SPEED_SETTLING)
-        if figures.overshoot > MAX_LINEAR_OVERSHOOT or not np.isfinite(figures.settling_time):
+        if figures.overshoot > targets.overshoot_pct or not np.isfinite(figures.settling_time):
             continue
         found.append(
             {
@@ -553,6 +585,7 @@ def tune(
     heading_grid: tuple = (HEADING_KP, HEADING_KD, HEADING_TI),
     speed_grid: tuple = (SPEED_KP, SPEED_TI, SPEED_TAU),
     stage=None,
+    targets: DesignTargets | None = None,
 ) -> TuneResult:
     """Linearise the glider, design LOWCTRL's gains and check them on the MuJoCo plant.
 
@@ -568,6 +601,8 @@ def tune(
         Candidates of the speed PI [cc s/m, s, s].
     stage : callable, optional
         Called with a few words as each stage begins (the whole takes about a minute).
+    targets : DesignTargets, optional
+        Margins, overshoots and bandwidth to meet (default: :class:`DesignTargets`'s).
 
     Returns
     -------
@@ -579,6 +614,7 @@ def tune(
         No candidate meets the margins (a changed model may need other design grids).
     """
     stage = stage or (lambda words: None)
+    targets = targets or DesignTargets()
     stage("trimming the glider in steady dive and climb on MuJoCo")
     trims = {d: trim(vehicle, d) for d in ("dive", "climb")}
     models = {d: linearise(t, dt) for d, t in trims.items()}
@@ -597,9 +633,9 @@ def tune(
     turn_gain = float(np.real(heading_ch["dive"][1].dcgain()))  # yaw rate per rudder, 1/s
 
     stage("designing the speed loop on the linearised glider")
-    speed_found = _speed_candidates(speed_ch, ff_slope, dt, speed_grid)
+    speed_found = _speed_candidates(speed_ch, ff_slope, dt, speed_grid, targets)
     if not speed_found:
-        raise UserError(f"tune {vehicle}: no speed PI meets the margins; widen the speed grid")
+        raise UserError(f"tune {vehicle}: no speed PI meets {targets}; relax the targets")
     sp = speed_found[0]
     speed_gains = SpeedGains(
         kp=sp["kp"],
@@ -611,22 +647,24 @@ def tune(
     )
 
     stage("designing the heading loop")
-    heading_found = _heading_candidates(heading_ch, dt, heading_grid)
+    heading_found = _heading_candidates(heading_ch, dt, heading_grid, targets)
     stage("checking the heading candidates with 30 deg steps on MuJoCo")
     if not heading_found:
-        raise UserError(f"tune {vehicle}: no heading PID meets the margins; widen the heading grid")
+        raise UserError(f"tune {vehicle}: no heading PID meets {targets}; relax the targets")
     chosen, nonlinear = None, None
     for cand in heading_found[:12]:
         gains = _gains(vehicle, dt, cand, turn_gain, dive.speed, speed_gains)
         t, y = heading_step(gains, vehicle=vehicle)
         figures = step_figures(t, y, HEADING_STEP_DEG)
-        if figures.overshoot <= MAX_NONLINEAR_OVERSHOOT and np.isfinite(figures.settling_time):
+        if figures.overshoot <= targets.nonlinear_overshoot_pct and np.isfinite(
+            figures.settling_time
+        ):
             chosen, nonlinear = cand, (t, y, figures)
             break
     if chosen is None:
         raise UserError(
             f"tune {vehicle}: no heading PID keeps the nonlinear 30 deg step within "
-            f"{MAX_NONLINEAR_OVERSHOOT} % overshoot"
+            f"{targets.nonlinear_overshoot_pct} % overshoot"
         )
     gains = _gains(vehicle, dt, chosen, turn_gain, dive.speed, speed_gains)
     heading = Loop(
@@ -659,6 +697,7 @@ def tune(
     design = {
         "heading": _record(heading, "deg"),
         "speed": _record(speed, "m/s"),
+        "targets": asdict(targets),
         "trim": {
             "pitch_deg": GLIDE_PITCH_DEG,
             "pump_cc": TRIM_PUMP_CC,
@@ -718,7 +757,18 @@ def write_outputs(result: TuneResult, out: str | Path) -> list[Path]:
         loops = [result.loops[(channel, d)] for d in ("dive", "climb")]
         for sys, d in zip(loops, ("dive", "climb"), strict=True):
             sys.name = f"{channel} loop, {d}"
-        ct.bode_plot(loops, display_margins=True, title=f"LOWCTRL {channel} loop L(z)")
+        # the decades that matter: from slower than any design to the Nyquist frequency, in dB;
+        # the margins as the console gives them (python-control's differ for the heading loop,
+        # whose integrators put a low-frequency phase crossing: see margins())
+        omega = np.logspace(-4, np.log10(0.999 * np.pi / loops[0].dt), 600)
+        ct.bode_plot(ct.frequency_response(loops, omega), dB=True, display_margins=False)
+        loop = getattr(result, channel)
+        plt.suptitle(
+            f"LOWCTRL {channel} loop L(z)\ngain margin {loop.gain_margin_db:.1f} dB, phase "
+            f"margin {loop.phase_margin_deg:.1f} deg, crossover {loop.crossover_rad_s:.3f} rad/s "
+            "(worst of dive and climb)",
+            fontsize=9,
+        )
         path = out / f"bode_{channel}.png"
         plt.gcf().savefig(path, dpi=110)
         plt.close("all")

@@ -21,6 +21,13 @@ def add_arguments(parser) -> None:
     )
     parser.add_argument("--out", default="out", help="output folder (default: out)")
     parser.add_argument("--seed", type=int, default=None, help="override the scenario's seed")
+    parser.add_argument(
+        "--gains",
+        metavar="FILE",
+        default=None,
+        help="fly LOWCTRL with this gains file from 'uuvsim tune' (MuJoCo plant), not the "
+        "committed one",
+    )
     add_overrides(parser)
     parser.add_argument("--no-plot", action="store_true", help="skip the plots")
     parser.add_argument("--quiet", action="store_true", help="no progress bar or summary")
@@ -37,7 +44,7 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     """Run the command: 0 if the fleet formed without collision, 4 if not, 130 if interrupted."""
-    from uuvsim.errors import EXIT_FORMATION_FAILED, SimulationError
+    from uuvsim.errors import EXIT_FORMATION_FAILED, SimulationError, UserError
     from uuvsim.progress import Progress
     from uuvsim.report import formation_failures, write_outputs
     from uuvsim.scenario import load_scenario, scenario_path
@@ -46,6 +53,11 @@ def run(args) -> int:
     overrides = list(args.overrides)
     if args.seed is not None:
         overrides.append(f"seed={args.seed}")
+    if args.gains is not None:
+        gains = Path(args.gains)
+        if not gains.is_file():
+            raise UserError(f"--gains {gains}: gains file not found; write one with 'uuvsim tune'")
+        overrides.append(f"plant.gains={json.dumps(str(gains.resolve()))}")
     scenario = load_scenario(scenario_path(args.scenario), overrides)
     out = writable_folder(args.out)  # before any work: a run's results are never lost
     if args.video:

@@ -20,6 +20,46 @@ def add_arguments(parser) -> None:
         help="folder for the gains file, report and plots (default: out/tune); "
         "'--out controllers/gains' replaces the committed default gains",
     )
+    from uuvsim.tune import DesignTargets
+
+    d = DesignTargets()
+    targets = parser.add_argument_group("design targets")
+    targets.add_argument(
+        "--phase-margin",
+        type=float,
+        default=d.phase_margin_deg,
+        metavar="DEG",
+        help=f"least phase margin of both loops (default {d.phase_margin_deg:g})",
+    )
+    targets.add_argument(
+        "--gain-margin",
+        type=float,
+        default=d.gain_margin_db,
+        metavar="DB",
+        help=f"least gain margin of both loops (default {d.gain_margin_db:g})",
+    )
+    targets.add_argument(
+        "--overshoot",
+        type=float,
+        default=d.overshoot_pct,
+        metavar="PCT",
+        help=f"largest linear step overshoot (default {d.overshoot_pct:g})",
+    )
+    targets.add_argument(
+        "--nonlinear-overshoot",
+        type=float,
+        default=d.nonlinear_overshoot_pct,
+        metavar="PCT",
+        help=f"largest overshoot of the 30 deg step on MuJoCo (default "
+        f"{d.nonlinear_overshoot_pct:g})",
+    )
+    targets.add_argument(
+        "--max-bandwidth",
+        type=float,
+        default=None,
+        metavar="RAD_S",
+        help="highest crossover frequency of either loop (default: any)",
+    )
 
 
 def run(args) -> int:
@@ -29,7 +69,7 @@ def run(args) -> int:
     import warnings
 
     from uuvsim.commands import writable_folder
-    from uuvsim.tune import tune, write_outputs
+    from uuvsim.tune import DesignTargets, tune, write_outputs
 
     writable_folder(args.out)  # before the minute of design and checks
     with warnings.catch_warnings():
@@ -37,6 +77,13 @@ def run(args) -> int:
         t0 = time.monotonic()
         result = tune(
             args.vehicle,
+            targets=DesignTargets(
+                args.phase_margin,
+                args.gain_margin,
+                args.overshoot,
+                args.nonlinear_overshoot,
+                args.max_bandwidth,
+            ),
             stage=lambda words: print(
                 f"tune: {words} ({time.monotonic() - t0:.0f} s)", file=sys.stderr, flush=True
             ),

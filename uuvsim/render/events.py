@@ -1,4 +1,4 @@
-"""The story of a run as captions: fault onsets and ends, rearrangements, escapes and drops.
+"""The story of a run as captions: faults, rearrangements, escapes, drops, and the re-forming.
 
 One :class:`EventTracker` serves both a finished run (fed sample by sample from the record) and a
 live one (fed from the simulation as it goes), so a video shows the same captions either way.
@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uuvsim.agent.module import AgentStatus
+from uuvsim.metrics import SETTLED_FOR
 
 #: Caption kind -> the agent state whose colour it is drawn in.
 KIND_STATE = {
@@ -22,7 +23,15 @@ KIND_STATE = {
     "recovered": AgentStatus.NORMAL,
     "escaping": AgentStatus.ESCAPING,
     "dropped": AgentStatus.DROPPED,
+    "formed": AgentStatus.NORMAL,
 }
+
+
+def worst_error(error, status, leader) -> float:
+    """The largest formation error of the followers flying formation (as settling counts it)."""
+    error, status, leader = (np.asarray(a) for a in (error, status, leader))
+    flying = (status == AgentStatus.NORMAL) & (leader > 0) & np.isfinite(error)
+    return float(error[flying].max()) if flying.any() else 0.0
 
 
 @dataclass(frozen=True)
@@ -35,7 +44,9 @@ class Event:
         Formation sample.
     kind : str
         ``communication``, ``vehicle`` (fault onsets), ``recovered``, ``rearranged``,
-        ``escaping`` or ``dropped``.
+        ``escaping``, ``dropped`` or ``formed`` (the formation reached, or re-formed after a
+        rearrangement: every follower within the tolerance for three samples, as the metrics
+        count settling).
     text : str
         The caption, e.g. ``"f2: vehicle fault of V1 (25 samples)"``.
     vehicle : int
@@ -58,16 +69,22 @@ class EventTracker:
     faults : sequence
         The scenario's fault specs (attributes ``name``, ``kind``, ``vehicle`` 1-based,
         ``start``, ``duration`` or None for a permanent fault).
+    tolerance : float, optional
+        The formation's tolerance; with it (and the errors fed to :meth:`update`) the tracker
+        tells when the fleet has formed and re-formed.
     """
 
-    def __init__(self, names: list[str], faults):
+    def __init__(self, names: list[str], faults, tolerance: float | None = None):
         self.names = list(names)
         self.faults = list(faults)
+        self.tolerance = tolerance
         self.events: list[Event] = []
         self._slots: np.ndarray | None = None
         self._status: np.ndarray | None = None
+        self._forming: tuple[int, str] | None = (0, "formed")  # since when, and what to say
+        self._settled_since: int | None = None
 
-    def update(self, k: int, slots, status) -> list[Event]:
+    def update(self, k: int, slots, status, worst: float | None = None) -> list[Event]:
         """Feed sample ``k``; return the events it brought (also kept in :attr:`events`).
 
         Parameters
@@ -78,6 +95,8 @@ class EventTracker:
             Slot held by each vehicle (0: none) under the agreed assignment.
         status : array of int, shape (n,)
             :class:`~uuvsim.agent.module.AgentStatus` of each agent.
+        worst : float, optional
+            :func:`worst_error` at ``k``, to tell when the fleet has formed.
         """
         slots = np.asarray(slots, int)
         status = np.asarray(status, int)
@@ -105,9 +124,28 @@ class EventTracker:
                     new.append(
                         Event(k, "dropped", f"{self.names[i]} dropped from the graph", i + 1)
                     )
+        if any(e.kind == "rearranged" for e in new):
+            self._forming, self._settled_since = (k, "re-formed"), None
+        if worst is not None and self.tolerance is not None:
+            new.extend(self._formed(k, worst))
         self._slots, self._status = slots, status
         self.events.extend(new)
         return new
+
+    def _formed(self, k: int, worst: float) -> list[Event]:
+        """``re-formed after N samples`` once the error has held within tolerance long enough."""
+        if self._forming is None:
+            return []
+        if worst > self.tolerance:
+            self._settled_since = None
+            return []
+        if self._settled_since is None:
+            self._settled_since = k
+        if k - self._settled_since + 1 < SETTLED_FOR:
+            return []
+        since, verb = self._forming
+        self._forming = None
+        return [Event(k, "formed", f"{verb} after {self._settled_since - since} samples")]
 
     def _rearranged(self, k: int, slots: np.ndarray) -> str:
         """``rearranged after f2: V2 leads; slots 1 V2, 2 V4, ...``."""
@@ -120,9 +158,10 @@ class EventTracker:
         return f"rearranged{cause}{leads}; slots {listing}"
 
 
-def events_of_record(record, faults) -> list[Event]:
+def events_of_record(record, faults, tolerance: float | None = None) -> list[Event]:
     """All captions of a finished run, from its record and fault specs."""
-    tracker = EventTracker(record.names, faults)
+    tracker = EventTracker(record.names, faults, tolerance)
     for k in range(record.samples):
-        tracker.update(k, record.slot[k], record.fault_state[k])
+        worst = worst_error(record.error[k], record.fault_state[k], record.leader[k])
+        tracker.update(k, record.slot[k], record.fault_state[k], worst)
     return tracker.events

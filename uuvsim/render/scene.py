@@ -52,6 +52,7 @@ HULL_GEOMS = ("hull", "nose", "tail")  # geoms of a vehicle's MJCF tinted by its
 GLIDER_LENGTH_M = 1.5  # true length of a glider; times the magnification, the scale of symbols
 FAULT_EMISSION = 0.6  # a faulty hull glows a little, so its colour survives the dim water
 CAPTION_HOLD_S = 3.0  # video seconds a new event stays as the big caption
+SLOTS_SHOWN = 12  # vehicles whose slots the HUD lists; a larger fleet's would not fit
 GLIDER_SPACING_FRACTION = 0.25  # auto magnification: a glider drawn this share of the spacing
 EVENT_LOG_LINES = 6
 
@@ -87,6 +88,10 @@ class FrameState:
     injected : ndarray of int, shape (n,), or None
         Fault injected by the scenario (0 none, 1 communication, 2 vehicle): the truth, shown
         before (or without) the fleet detecting it.
+    error : float or None
+        The largest formation error of a follower flying formation [formation units].
+    tolerance : float or None
+        The formation's settling tolerance [formation units].
     """
 
     k: int
@@ -101,6 +106,8 @@ class FrameState:
     trails: list[np.ndarray]
     events: list[tuple[Event, float]] = field(default_factory=list)
     injected: np.ndarray | None = None
+    error: float | None = None
+    tolerance: float | None = None
 
 
 def _add_geom(scene: mujoco.MjvScene, kind, size, pos, rgba, mat=None, label: str = ""):
@@ -248,8 +255,9 @@ class FleetPainter:
     def hud(self, frame: np.ndarray, fs: FrameState, sample_s: float) -> None:
         """Composite counter, time, slots, legend and event captions onto ``frame``."""
         h, w = frame.shape[:2]
-        size = max(9, int(round(h / 720 * 22)))
-        small = max(8, int(round(size * 0.8)))
+        # readable at 640 x 360: text no smaller than 12 px (9 px of small text is not)
+        size = max(13, int(round(h / 720 * 22)))
+        small = max(12, int(round(size * 0.85)))
         pad = max(3, size // 3)
         minutes, seconds = divmod(int(round(fs.t)), 60)
         hours, minutes = divmod(minutes, 60)
@@ -259,7 +267,16 @@ class FleetPainter:
             head += f"   gliders x{self.magnification:.0f}"
         lines = [(head, size, (1, 1, 1))]
         order = sorted((int(s), n) for s, n in zip(fs.slots, self.names, strict=True) if s > 0)
-        if order:
+        if fs.error is not None and fs.tolerance is not None:
+            within = fs.error <= fs.tolerance
+            lines.append(
+                (
+                    f"formation error {fs.error:.2f}  (tolerance {fs.tolerance:g})",
+                    small,
+                    (0.6, 1.0, 0.6) if within else (1.0, 0.85, 0.4),
+                )
+            )
+        if order and len(order) <= SLOTS_SHOWN:
             slots = "slots  " + "  ".join(f"{s}:{n}" for s, n in order)
             lines.append((slots, small, (0.85, 0.9, 0.95)))
         self._panel(frame, pad, pad, lines, pad)
@@ -279,9 +296,7 @@ class FleetPainter:
         if fs.events:
             log = []
             for ev, age in fs.events[-EVENT_LOG_LINES:]:
-                rgb = STATE_RGBA[KIND_STATE[ev.kind]][:3]
-                if ev.kind == "rearranged":
-                    rgb = (0.55, 0.85, 1.0)
+                rgb = _caption_rgb(ev.kind)
                 log.append(
                     (f"k={ev.k}  {ev.text}", small, rgb, 1.0 if age < CAPTION_HOLD_S else 0.6)
                 )
@@ -291,10 +306,8 @@ class FleetPainter:
             if age < CAPTION_HOLD_S:
                 big = int(round(size * 1.3))
                 tw, th = text_size(newest.text, big)
-                x, y = (w - tw) // 2, int(h * 0.16)
-                rgb = STATE_RGBA[KIND_STATE[newest.kind]][:3]
-                if newest.kind == "rearranged":
-                    rgb = (0.55, 0.85, 1.0)
+                x, y = (w - tw) // 2, int(h * 0.24)  # below the panels at the top
+                rgb = _caption_rgb(newest.kind)
                 fade = min(1.0, 3.0 * (CAPTION_HOLD_S - age) / CAPTION_HOLD_S)
                 draw_box(
                     frame, x - pad, y - pad, tw + 2 * pad, th + 2 * pad, (0, 0, 0), 0.55 * fade
@@ -313,6 +326,15 @@ class FleetPainter:
             alpha = line[3] if len(line) > 3 else 1.0
             draw_text(frame, text, x + pad, cy, sz, rgb, alpha)
             cy += lh
+
+
+def _caption_rgb(kind: str) -> tuple:
+    """A caption's colour: its state's, light blue for a rearrangement, green once formed."""
+    if kind == "rearranged":
+        return (0.55, 0.85, 1.0)
+    if kind == "formed":
+        return (0.6, 1.0, 0.6)
+    return STATE_RGBA[KIND_STATE[kind]][:3]
 
 
 def auto_magnification(spacing_m: float) -> float:
@@ -370,7 +392,10 @@ class CameraRig:
     """
 
     MODES = ("follow", "top", "chase")
-    ELEVATION = {"follow": -32.0, "top": -89.5, "chase": -14.0}
+    ELEVATION = {"follow": -40.0, "top": -89.5, "chase": -14.0}
+    #: the follow camera looks this far off the direction of travel: from straight behind, a
+    #: wedge is seen edge-on and its ranks overlap
+    FOLLOW_OFFSET_DEG = 35.0
     MARGIN = 1.15  # the fleet spans at most 1 / MARGIN of the frame's width
     MARGIN_UP = 1.6  # and of its height: the HUD takes strips at the top and the bottom
 
@@ -434,7 +459,11 @@ class CameraRig:
         else:
             heading = float(np.arctan2(np.sin(fs.headings).mean(), np.cos(fs.headings).mean()))
         if self.mode in ("follow", "top"):
-            azimuth = float(np.degrees(heading)) if self.mode == "follow" else 90.0
+            azimuth = (
+                float(np.degrees(heading)) + self.FOLLOW_OFFSET_DEG
+                if self.mode == "follow"
+                else 90.0
+            )
             lookat, dist = self.fit(pts, azimuth)
             return np.array([*lookat, dist, azimuth])
         lead = np.where((fs.slots == 1) & alive)[0]

@@ -539,7 +539,8 @@ def render_result(result, path, options: RenderOptions | None = None, progress=N
     v0 = _v0_track(result, m, scale, depth)
     title = getattr(result.scenario, "name", "")
     composer = FrameComposer(fleet.model, rec.names, options, title, units.sample_s, spacing)
-    tracker = EventTracker(rec.names, result.injector.specs)
+    tolerance = result.scenario.formation.tolerance
+    tracker = EventTracker(rec.names, result.injector.specs, tolerance)
     event_video_t: list[float] = []
     writer = VideoWriter(path, options.width, options.height, options.fps, options.crf)
     t0 = time.perf_counter()
@@ -552,7 +553,7 @@ def render_result(result, path, options: RenderOptions | None = None, progress=N
             k = int(np.floor(kf + 1e-9))
             while fed < k:
                 fed += 1
-                new = tracker.update(fed, rec.slot[fed], rec.fault_state[fed])
+                new = tracker.update(fed, rec.slot[fed], rec.fault_state[fed], _worst(rec, fed))
                 event_video_t.extend([f / options.fps] * len(new))
             pose = _interp_poses(q, kf)
             z = _lerp_rows(depth, kf)
@@ -564,6 +565,7 @@ def render_result(result, path, options: RenderOptions | None = None, progress=N
                 (ev, f / options.fps - tv)
                 for ev, tv in zip(tracker.events, event_video_t, strict=True)
             ]
+            fs.error, fs.tolerance = _worst(rec, k), tolerance
             writer.write(composer.frame(fleet.data, fs))
             if progress is not None:
                 progress(f + 1)
@@ -608,6 +610,18 @@ def _v0_track(result, m: int, scale: float, depth: np.ndarray):
     return np.column_stack(
         [poses[:, 0] * scale, poses[:, 1] * scale, -depth.mean(axis=1), poses[:, 2]]
     )
+
+
+def _worst(record, k: int) -> float | None:
+    """The largest formation error at ``k`` of the followers flying formation (units).
+
+    None without a record of ``k`` (a recorder driven without ``Simulation.run``).
+    """
+    from uuvsim.render.events import worst_error
+
+    if record is None or k >= record.samples:
+        return None
+    return worst_error(record.error[k], record.fault_state[k], record.leader[k])
 
 
 def _frame_state(fleet, rec, k, t, m, pose, q, z, depth, kf, v0, options, sample_s):
@@ -715,7 +729,8 @@ class LiveRecorder:
         self._composer = FrameComposer(
             model, sim.names, self.options, title, units.sample_s, spacing
         )
-        self._tracker = EventTracker(sim.names, sim.injector.specs)
+        self._tolerance = sim.scenario.formation.tolerance
+        self._tracker = EventTracker(sim.names, sim.injector.specs, self._tolerance)
         self._writer = VideoWriter(
             self.path, self.options.width, self.options.height, self.options.fps, self.options.crf
         )
@@ -744,7 +759,7 @@ class LiveRecorder:
         slots = np.array([slot_of(sim.assignment, i + 1) or 0 for i in range(n)])
         if k > self._last_k:
             # Events are told per sample (what the fleet agreed at k), however often we tick.
-            new = self._tracker.update(k, slots, status)
+            new = self._tracker.update(k, slots, status, _worst(getattr(sim, "record", None), k))
             self._event_t.extend([self._frames_due / self.options.fps] * len(new))
             self._last_k = k
         if self._frames_due * self.frame_interval_s > t + 1e-9:
@@ -796,6 +811,8 @@ class LiveRecorder:
                 v0=v0,
                 trails=trails,
                 injected=injected,
+                error=_worst(getattr(sim, "record", None), k),
+                tolerance=self._tolerance,
                 events=[
                     (ev, self._frames_due / self.options.fps - tv)
                     for ev, tv in zip(self._tracker.events, self._event_t, strict=True)
