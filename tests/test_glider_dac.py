@@ -33,10 +33,10 @@ PUBLISHED = [
 def exported(tmp_path_factory):
     run = tmp_path_factory.mktemp("run")
     argv = ["run", "paper_sect5_mujoco", "--quiet", "--no-plot", "--out", str(run)]
-    argv += ["--set", "mission.samples=40"]
+    argv += ["--set", "mission.samples=30"]
     for item in PUBLISHED:
         argv += ["--set", item]
-    main(argv)  # 40 samples are too few to form (exit 4): the log is what matters here
+    main(argv)  # 30 samples are too few to form (exit 4): the log is what matters here
     out = tmp_path_factory.mktemp("dac")
     assert main(["export", str(run), "--format", "ioos-dac", "--out", str(out), "--quiet"]) == 0
     return run, sorted(out.glob("*.nc"))

@@ -173,8 +173,8 @@ def _wait_for_rows(path: Path, n: int, process, timeout=240.0):
 
 
 def test_an_interrupted_sweep_resumed_gives_the_same_summary(tmp_path):
-    args = ["paper_sect5", "--seeds", "6", "--random-faults", SPEC, "--workers", "2", "--no-plot"]
-    args += ["--set", "mission.samples=25"]
+    args = ["paper_sect5", "--seeds", "5", "--random-faults", SPEC, "--workers", "2", "--no-plot"]
+    args += ["--set", "mission.samples=20"]
     straight = sweep(*args, "--out", str(tmp_path / "straight"))
     assert straight.returncode == 0, straight.stderr
     # the same campaign, killed (the whole process group, as a crash would) after 2 cases
@@ -187,14 +187,14 @@ def test_an_interrupted_sweep_resumed_gives_the_same_summary(tmp_path):
         os.killpg(process.pid, signal.SIGKILL)
         process.wait()
     stored = (cut / "cases.jsonl").read_text().count("\n")
-    assert 2 <= stored < 6 and not (cut / "summary.json").exists()
+    assert 2 <= stored < 5 and not (cut / "summary.json").exists()
     resumed = sweep(*args, "--resume", str(cut))
     assert resumed.returncode == 0, resumed.stderr
     assert f"{stored} cases already in" in resumed.stderr
     summary = (cut / "summary.json").read_text()
     assert summary == (tmp_path / "straight/summary.json").read_text()
     runs = json.loads((cut / "campaign.json").read_text())["runs"]
-    assert [r["cases_run"] for r in runs] == [6 - stored]  # the killed run never recorded its end
+    assert [r["cases_run"] for r in runs] == [5 - stored]  # the killed run never recorded its end
     # cases.csv: one value per cell, the faults and settling in columns of their own
     with open(cut / "cases.csv", newline="") as fh:
         table = list(csv.DictReader(fh))

@@ -21,6 +21,7 @@ What is in a file, and from where:
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -119,17 +120,16 @@ def export_run(run_dir: str | Path, out: str | Path) -> list[Path]:
                 number += 1
                 cut = slice(first, stop)
                 path = out / f"{name}-{_stamp(seconds[first])}.nc"
-                _write_profile(
-                    path,
-                    ds.attrs,
+                profile = Profile(
                     name,
                     number,
+                    f"{name}-{_stamp(seconds[0])[:13]}",
                     seconds[cut],
                     ds["latitude"].values[cut, i],
                     ds["longitude"].values[cut, i],
                     sensed[cut],
-                    trajectory=f"{name}-{_stamp(seconds[0])[:13]}",
                 )
+                _write_profile(path, ds.attrs, profile)
                 written.append(path)
     if not written:
         raise UserError(
@@ -154,9 +154,25 @@ def _stamp(seconds: float) -> str:
     return datetime.fromtimestamp(float(seconds), UTC).strftime("%Y%m%dT%H%M%S")
 
 
-def _write_profile(path, attrs, glider, number, t, lat, lon, depth, trajectory):
+@dataclass(frozen=True)
+class Profile:
+    """One dive or climb of one glider: what a DAC file holds (time in seconds since 1970)."""
+
+    glider: str
+    number: int  #: 1, 2, ... along the glider's trajectory
+    trajectory: str  #: the deployment's name, the same in all the glider's files
+    t: np.ndarray
+    lat: np.ndarray
+    lon: np.ndarray
+    depth: np.ndarray
+
+
+def _write_profile(path: Path, attrs: dict, profile: Profile) -> None:
     """One profile in the DAC's format (netCDF4 directly: its types are the format's)."""
     import netCDF4
+
+    glider, number, trajectory = profile.glider, profile.number, profile.trajectory
+    t, lat, lon, depth = profile.t, profile.lat, profile.lon, profile.depth
 
     tmp = path.with_suffix(".nc.part")
     with netCDF4.Dataset(tmp, "w", format="NETCDF4_CLASSIC") as nc:
@@ -176,33 +192,29 @@ def _write_profile(path, attrs, glider, number, t, lat, lon, depth, trajectory):
             RHO_SEAWATER * GRAVITY * depth / 1e4
         )  # dbar: hydrostatic in uuvsim's uniform water
         series = {
-            "time": (t, _time_attrs("Time", "measured", "time at each sample"), None),
-            "lat": (lat, _position("lat", "Latitude", "latitude", "degrees_north", 90.0), None),
-            "lon": (lon, _position("lon", "Longitude", "longitude", "degrees_east", 180.0), None),
-            "pressure": (pressure, _ctd("Pressure", "sea_water_pressure", "dbar", 0, 2000), None),
-            "depth": (depth, _ctd("Depth", "depth", "m", 0, 2000, "calculated"), None),
+            "time": (t, _time_attrs("Time", "measured", "time at each sample")),
+            "lat": (lat, _position("lat", "Latitude", "latitude", "degrees_north", 90.0)),
+            "lon": (lon, _position("lon", "Longitude", "longitude", "degrees_east", 180.0)),
+            "pressure": (pressure, _ctd("Pressure", "sea_water_pressure", "dbar", 0, 2000)),
+            "depth": (depth, _ctd("Depth", "depth", "m", 0, 2000, "calculated")),
             "temperature": (
                 None,
                 _ctd("Temperature", "sea_water_temperature", "Celsius", -5, 40),
-                None,
             ),
             "conductivity": (
                 None,
                 _ctd("Conductivity", "sea_water_electrical_conductivity", "S m-1", 0, 10),
-                None,
             ),
             "salinity": (
                 None,
                 _ctd("Salinity", "sea_water_practical_salinity", "1", 0, 40, "calculated"),
-                None,
             ),
             "density": (
                 np.full(len(t), RHO_SEAWATER),
                 _ctd("Density", "sea_water_density", "kg m-3", 1015, 1040, "calculated"),
-                None,
             ),
         }
-        for name, (values, var_attrs, _) in series.items():
+        for name, (values, var_attrs) in series.items():
             fill = {} if name == "time" else {"fill_value": FILL}
             var = nc.createVariable(name, "f8", ("time",), **fill)
             var.setncatts({**var_attrs, "ancillary_variables": f"{name}_qc"})
@@ -278,7 +290,7 @@ def _write_profile(path, attrs, glider, number, t, lat, lon, depth, trajectory):
         )
         pid.assignValue(np.int32(number))
         _containers(nc, attrs, glider)
-        nc.setncatts(_global_attributes(attrs, glider, number, t, lat, lon, depth, trajectory))
+        nc.setncatts(_global_attributes(attrs, profile))
     tmp.replace(path)
 
 
@@ -398,8 +410,10 @@ def _containers(nc, attrs, glider):
     )
 
 
-def _global_attributes(attrs, glider, number, t, lat, lon, depth, trajectory) -> dict:
+def _global_attributes(attrs: dict, profile: Profile) -> dict:
     """The DAC's global attributes: the run's ACDD ones, with this profile's coverage."""
+    glider, number, trajectory = profile.glider, profile.number, profile.trajectory
+    t, lat, lon, depth = profile.t, profile.lat, profile.lon, profile.depth
     keep = (
         "comment contributor_name contributor_role creator_email creator_name creator_url "
         "date_created date_issued date_modified history institution keywords keywords_vocabulary "
