@@ -15,3 +15,14 @@ def run_paper(*overrides):
 def paper_run():
     """The paper's Sect. 5 on the kinematic plant, run once for the whole session."""
     return run_paper()
+
+
+#: what a user fills in [metadata] before publishing a log (ACDD, the glider DAC)
+PUBLISHED_METADATA = [
+    'metadata.creator_email="glider.lab@example.org"',
+    'metadata.creator_url="https://example.org/glider-lab"',
+    'metadata.naming_authority="org.example.glider-lab"',
+    'metadata.metadata_link="https://example.org/glider-lab/uuvsim"',
+    'metadata.sea_name="Coastal Waters of California"',
+    'metadata.wmo_id="4801234"',
+]

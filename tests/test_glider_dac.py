@@ -13,20 +13,14 @@ import numpy as np
 import pytest
 import xarray as xr
 
+from tests.conftest import PUBLISHED_METADATA
 from uuvsim.cli import main
 from uuvsim.glider_dac import profiles
 
 plugin = pytest.importorskip("cc_plugin_glider")
 TABLES = Path(plugin.__file__).parent / "tests" / "data"
 
-PUBLISHED = [
-    'metadata.creator_email="glider.lab@example.org"',
-    'metadata.creator_url="https://example.org/glider-lab"',
-    'metadata.naming_authority="org.example.glider-lab"',
-    'metadata.metadata_link="https://example.org/glider-lab/uuvsim"',
-    'metadata.sea_name="Coastal Waters of California"',
-    'metadata.wmo_id="4801234"',
-]
+PUBLISHED = PUBLISHED_METADATA
 
 
 @pytest.fixture(scope="module")

@@ -10,15 +10,12 @@ import pyproj
 import pytest
 import xarray as xr
 
+from tests.conftest import PUBLISHED_METADATA
 from uuvsim.report import write_outputs
 from uuvsim.scenario import load_scenario, scenario_path
 from uuvsim.simulation import Simulation
 
-PUBLISHED = [  # what a user fills in [metadata] before publishing a log
-    'metadata.creator_email="glider.lab@example.org"',
-    'metadata.creator_url="https://example.org/glider-lab"',
-    'metadata.naming_authority="org.example.glider-lab"',
-]
+PUBLISHED = PUBLISHED_METADATA
 
 
 @pytest.fixture(scope="module")

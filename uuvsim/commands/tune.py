@@ -8,11 +8,27 @@ nonlinear MuJoCo plant side by side, and writes ``<vehicle>.json`` (the file LOW
 
 from __future__ import annotations
 
+#: (option, DesignTargets field, unit, meaning)
+TARGET_OPTIONS = (
+    ("--phase-margin", "phase_margin_deg", "DEG", "least phase margin of both loops"),
+    ("--gain-margin", "gain_margin_db", "DB", "least gain margin of both loops"),
+    ("--overshoot", "overshoot_pct", "PCT", "largest overshoot of the linear steps"),
+    (
+        "--nonlinear-overshoot",
+        "nonlinear_overshoot_pct",
+        "PCT",
+        "largest overshoot of the 30 deg heading step on MuJoCo",
+    ),
+    ("--max-bandwidth", "max_bandwidth_rad_s", "RAD_S", "highest crossover of either loop"),
+)
+
 HELP = "design LOWCTRL's gains on the linearised MuJoCo glider and check them on the plant"
 
 
 def add_arguments(parser) -> None:
     """Add this command's arguments to ``parser``."""
+    from uuvsim.tune import DesignTargets
+
     parser.add_argument("--vehicle", default="slocum", help="vehicle model (default: slocum)")
     parser.add_argument(
         "--out",
@@ -20,46 +36,17 @@ def add_arguments(parser) -> None:
         help="folder for the gains file, report and plots (default: out/tune); "
         "'--out controllers/gains' replaces the committed default gains",
     )
-    from uuvsim.tune import DesignTargets
-
-    d = DesignTargets()
     targets = parser.add_argument_group("design targets")
-    targets.add_argument(
-        "--phase-margin",
-        type=float,
-        default=d.phase_margin_deg,
-        metavar="DEG",
-        help=f"least phase margin of both loops (default {d.phase_margin_deg:g})",
-    )
-    targets.add_argument(
-        "--gain-margin",
-        type=float,
-        default=d.gain_margin_db,
-        metavar="DB",
-        help=f"least gain margin of both loops (default {d.gain_margin_db:g})",
-    )
-    targets.add_argument(
-        "--overshoot",
-        type=float,
-        default=d.overshoot_pct,
-        metavar="PCT",
-        help=f"largest linear step overshoot (default {d.overshoot_pct:g})",
-    )
-    targets.add_argument(
-        "--nonlinear-overshoot",
-        type=float,
-        default=d.nonlinear_overshoot_pct,
-        metavar="PCT",
-        help=f"largest overshoot of the 30 deg step on MuJoCo (default "
-        f"{d.nonlinear_overshoot_pct:g})",
-    )
-    targets.add_argument(
-        "--max-bandwidth",
-        type=float,
-        default=None,
-        metavar="RAD_S",
-        help="highest crossover frequency of either loop (default: any)",
-    )
+    for option, field, unit, what in TARGET_OPTIONS:
+        default = getattr(DesignTargets(), field)
+        targets.add_argument(
+            option,
+            type=float,
+            default=default,
+            dest=field,
+            metavar=unit,
+            help=f"{what} (default {'any' if default is None else format(default, 'g')})",
+        )
 
 
 def run(args) -> int:
@@ -77,13 +64,7 @@ def run(args) -> int:
         t0 = time.monotonic()
         result = tune(
             args.vehicle,
-            targets=DesignTargets(
-                args.phase_margin,
-                args.gain_margin,
-                args.overshoot,
-                args.nonlinear_overshoot,
-                args.max_bandwidth,
-            ),
+            targets=DesignTargets(**{f: getattr(args, f) for _, f, _, _ in TARGET_OPTIONS}),
             stage=lambda words: print(
                 f"tune: {words} ({time.monotonic() - t0:.0f} s)", file=sys.stderr, flush=True
             ),
