@@ -52,6 +52,11 @@ from uuvsim.currents import CurrentField
 from uuvsim.errors import UserError
 from uuvsim.glide import PitchController
 from uuvsim.plant.mujoco import MODELS, MujocoPlant
+from uuvsim.tune_targets import MAX_LINEAR_OVERSHOOT as MAX_LINEAR_OVERSHOOT
+from uuvsim.tune_targets import MAX_NONLINEAR_OVERSHOOT as MAX_NONLINEAR_OVERSHOOT
+from uuvsim.tune_targets import MIN_GAIN_MARGIN_DB as MIN_GAIN_MARGIN_DB
+from uuvsim.tune_targets import MIN_PHASE_MARGIN_DEG as MIN_PHASE_MARGIN_DEG
+from uuvsim.tune_targets import DesignTargets
 from uuvsim.units import FormationUnits
 
 LOWCTRL_DT = 0.5  # s, LOWCTRL sample time designed for
@@ -64,10 +69,7 @@ START_DEPTH = 60.0  # m, dives start here, climbs this far above the seabed
 EPS_STATE = 1e-6  # finite-difference step of the states (m, rad, m/s, rad/s)
 EPS_INPUT = (1e-4, 1e-5, 0.01)  # and of the inputs (rad, m, cc): below one physics step's rate
 PITCH_GAINS = PitchGains(kp=0.03, ki=0.004, kd=0.1, glide_pitch_deg=GLIDE_PITCH_DEG)
-MIN_PHASE_MARGIN_DEG = 55.0  # deg, worst over dive and climb
-MIN_GAIN_MARGIN_DB = 8.0  # dB, worst over dive and climb
-MAX_LINEAR_OVERSHOOT = 5.0  # %, of the linear step
-MAX_NONLINEAR_OVERSHOOT = 8.0  # %, of the 30 deg step on the MuJoCo plant (the issue allows 10)
+
 HEADING_STEP_DEG = 30.0  # deg, the step of the issue
 SPEED_STEP = 0.05  # m/s, up from the trim speed: inside the envelope
 HEADING_RUN = 120.0  # s, flown after the heading step
@@ -90,34 +92,6 @@ SPEED_KP = (100.0, 200.0, 400.0, 700.0, 1000.0, 1500.0)  # cc/(m/s)
 SPEED_TI = (10.0, 20.0, 40.0, 80.0)  # s
 SPEED_TAU = (0.0, 5.0, 10.0, 20.0)  # s, reference pre-filter (the pump's own step overshoots)
 SPEED_SETTLING = 0.05  # settling band of the speed step (2 % of 0.05 m/s is below the noise)
-
-
-@dataclass(frozen=True)
-class DesignTargets:
-    """What a design must meet (``uuvsim tune --phase-margin ... --max-bandwidth ...``).
-
-    Attributes
-    ----------
-    phase_margin_deg, gain_margin_db : float
-        The least margins, worst over dive and climb.
-    overshoot_pct : float
-        The largest overshoot of the linear steps.
-    nonlinear_overshoot_pct : float
-        The largest overshoot of the 30 deg heading step flown on MuJoCo.
-    max_bandwidth_rad_s : float or None
-        The highest crossover frequency of either loop (None: any).
-    """
-
-    phase_margin_deg: float = MIN_PHASE_MARGIN_DEG
-    gain_margin_db: float = MIN_GAIN_MARGIN_DB
-    overshoot_pct: float = MAX_LINEAR_OVERSHOOT
-    nonlinear_overshoot_pct: float = MAX_NONLINEAR_OVERSHOOT
-    max_bandwidth_rad_s: float | None = None
-
-    def meets(self, gm: float, pm: float, wc: float) -> bool:
-        """Whether loop margins and crossover meet the targets."""
-        fast = self.max_bandwidth_rad_s is not None and wc > self.max_bandwidth_rad_s
-        return pm >= self.phase_margin_deg and gm >= self.gain_margin_db and not fast
 
 
 @dataclass

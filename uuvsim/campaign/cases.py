@@ -201,6 +201,8 @@ def _resolved(scenario, fleet: dict | None, faults: dict | None, source: str) ->
     from uuvsim.scenario import scenario_from_dict
 
     data = scenario.model_dump(mode="json")
+    if fleet is None and faults is None:
+        return data  # validated by load_scenario already
     if fleet is not None:
         first = data["vehicles"][0]  # every vehicle is of the base fleet's first one's model
         common = {"model": first["model"], "depth_m": first["depth_m"]}

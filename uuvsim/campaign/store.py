@@ -154,6 +154,8 @@ def check_folder(out: Path, resume: bool = False) -> None:
     """
     from uuvsim.commands import writable_folder
 
+    if resume and not (Path(out) / INFO_NAME).exists():  # before creating anything
+        raise UserError(f"--resume {out}: expected a campaign folder ({INFO_NAME} not found)")
     out = writable_folder(out)
     holds = (out / ROWS_NAME).exists() or (out / INFO_NAME).exists()
     if holds and not resume:
@@ -161,5 +163,3 @@ def check_folder(out: Path, resume: bool = False) -> None:
             f"{out}: already holds a campaign; finish it with --resume {out} or choose "
             "another --out"
         )
-    if resume and not (out / INFO_NAME).exists():
-        raise UserError(f"--resume {out}: expected a campaign folder ({INFO_NAME} not found)")
