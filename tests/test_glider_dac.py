@@ -107,3 +107,7 @@ def test_a_kinematic_run_has_no_profile_to_export(tmp_path, capsys):
     assert main(["export", str(tmp_path / "nowhere"), "--out", str(tmp_path / "d")]) == 2
     assert "trajectory.nc: not found" in capsys.readouterr().err
     assert not os.listdir(tmp_path / "dac")
+    (run / "trajectory.nc").write_text("not NetCDF")
+    assert main(["export", str(run), "--out", str(tmp_path / "e")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "expected a uuvsim NetCDF log" in err

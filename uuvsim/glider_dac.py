@@ -101,8 +101,9 @@ def export_run(run_dir: str | Path, out: str | Path) -> list[Path]:
         ds = xr.open_dataset(log, decode_times=False)
     except FileNotFoundError:
         raise UserError(f"{log}: not found; expected the folder of a 'uuvsim run'") from None
-    except (OSError, ValueError) as err:
-        raise UserError(f"{log}: expected a uuvsim NetCDF log: {err}") from None
+    except (OSError, ValueError) as err:  # xarray's message runs over lines: its first says it
+        why = str(err).splitlines()[0].split(". ")[0]
+        raise UserError(f"{log}: expected a uuvsim NetCDF log: {why}") from None
     with ds:
         missing = [v for v in ("time", "latitude", "longitude", "depth") if v not in ds.variables]
         if missing:
