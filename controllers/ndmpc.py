@@ -4,10 +4,17 @@ Agent i with leader j predicts its displacement d = d^{ji} (the leader seen from
 p samples with the formation vector model (3)-(4), driven by its own controls and the leader's
 predicted controls (received over the LAN one sample late), and minimises
 
-    J = sum_h <d_{k+h} - d̄>² + mu |u_{k+h-1}|² + sigma |Δu_{k+h-1}|²
+    J = sum_h <d_{k+h} - d̄>² + mu |u_{k+h-1} - ū_{k+h-1}|² + sigma |Δu_{k+h-1}|²
         + eta sum_{h<p} |u_{k+h-1|k} - u_{k+h-1|k-1}|²                        (19)
 
 with <e>² = rho_x e_x² + rho_y e_y² + rho_theta sin²(e_theta / 2)                (18)
+
+and ū the control the effort is measured from (``settings.effort``): zero in the paper's (19)
+(``"absolute"``), or the control that holds the slot, d_{k+h} = d̄, given the leader's predicted
+control (``"slot"``). The paper's zero brakes every vehicle a little: a follower that must fly
+faster than V0 (outside a turn, or beside a leader that is itself beside its own) settles behind
+its slot by an amount that grows with its speed and adds up down the tree; measured from the
+slot's own control, the effort still damps the manoeuvres but no longer biases the steady state.
 
 subject to the bounds (1a) and increment bounds (1b), a collision constraint on the first move
 against the nearest vehicles, and the stability constraint (20)-(21) on the last control of the
@@ -79,6 +86,7 @@ KEEP_FACTOR = 1.02
 COMFORT = 2.0  #: the plans beyond the first move keep this times the keep distance, lightly
 COMFORT_PENALTY = 1.0e2  #: the weight of that (formation units squared)
 COLLISIONS = ("reachable", "paper")
+EFFORTS = ("absolute", "slot")
 MERIT_VIOLATION = 1.0e4  #: weight of a start's constraint violations in its merit
 EVASIVE_PENALTY = 1.0e4  #: weight of the evasive problem's clearance beyond the first move
 
@@ -128,6 +136,9 @@ class NdmpcSettings:
     #: 1e4 with "reachable", where a plan must not run through what its next first move will
     #: have to keep clear of, 1e2 with "paper"
     clearance_penalty: float | None = None
+    #: what mu's effort is measured from: zero ("absolute", (19) as printed) or the control that
+    #: holds the slot given the leader's ("slot")
+    effort: str = "slot"
 
     @classmethod
     def from_scenario(cls, mpc) -> NdmpcSettings:
@@ -303,6 +314,25 @@ def _rot(a):
     return c, s
 
 
+def slot_control(ul, d_ref):
+    """The control that keeps d = d_ref over a step while the leader applies ``ul``.
+
+    Solves (3)-(4) for d_{k+1} = d_k = d_ref: the heading rate is the leader's, and the
+    translation is the leader's seen from the slot plus what the slot's offset sweeps as the
+    pair turns (a slot beside its leader flies faster on the outside of a turn). Works on CasADi
+    symbols and on numpy arrays alike.
+    """
+    lib = ca if isinstance(ul, (ca.SX, ca.MX)) else np
+    ct, st = lib.cos(d_ref[2]), lib.sin(d_ref[2])
+    cw, sw = lib.cos(ul[2]), lib.sin(ul[2])
+    dx, dy = d_ref[0], d_ref[1]
+    vx = ct * ul[0] - st * ul[1] + dx - (cw * dx - sw * dy)
+    vy = st * ul[0] + ct * ul[1] + dy - (sw * dx + cw * dy)
+    if lib is ca:
+        return ca.vertcat(vx, vy, ul[2])
+    return np.array([vx, vy, ul[2]])
+
+
 def _half_move(u):
     """Half of a control's translation and none of its turn: the move's midpoint (eq. 2)."""
     return ca.vertcat(0.5 * u[0], 0.5 * u[1], 0)
@@ -413,6 +443,10 @@ class NdmpcProblem:
                 f"unknown collision constraint {settings.collision!r}: expected "
                 f"{' or '.join(map(repr, COLLISIONS))}"
             )
+        if settings.effort not in EFFORTS:
+            raise ValueError(
+                f"unknown effort {settings.effort!r}: expected {' or '.join(map(repr, EFFORTS))}"
+            )
         self.settings = s = settings
         self.evasive = evasive
         self.p, self.m = s.horizon, s.neighbours
@@ -464,6 +498,12 @@ class NdmpcProblem:
         s, e = self.settings, d - self.sym.d_ref
         return s.rho_x * e[0] ** 2 + s.rho_y * e[1] ** 2 + s.rho_theta * ca.sin(e[2] / 2) ** 2
 
+    def _effort(self, u, ul):
+        """|u - ū|² of (19): ū = 0 (the paper) or the slot's control given the leader's ``ul``."""
+        if self.settings.effort == "slot":
+            return ca.sumsqr(u - slot_control(ul, self.sym.d_ref))
+        return ca.sumsqr(u)
+
     def _tracking_cost(self, g: _Constraints):
         """The cost (19) over the horizon, with the increment bounds (1b) as constraints."""
         s, sym = self.settings, self.sym
@@ -473,7 +513,8 @@ class NdmpcProblem:
             u = sym.U[:, h]
             d = _formation_step(d, u, sym.UL[:, h])
             du = u - prev_u
-            cost += self._disp_cost(d) + s.mu * ca.sumsqr(u) + s.sigma * ca.sumsqr(du)
+            effort = s.mu * self._effort(u, sym.UL[:, h])
+            cost += self._disp_cost(d) + effort + s.sigma * ca.sumsqr(du)
             if h < self.p - 1:
                 cost += s.eta * ca.sumsqr(u - sym.Uprev[:, h + 1])
             for i in range(3):
@@ -596,7 +637,7 @@ class NdmpcProblem:
         dc = _formation_step(dc, sym.U[:, p - 1], sym.UL[:, p - 1])
         terminal = (
             self._disp_cost(dc)
-            + s.mu * ca.sumsqr(sym.U[:, p - 1])
+            + s.mu * self._effort(sym.U[:, p - 1], sym.UL[:, p - 1])
             + s.sigma * ca.sumsqr(sym.U[:, p - 1] - sym.Uprev[:, p - 1])
         )
         worst = []
@@ -759,9 +800,12 @@ class NdmpcProblem:
             The leader's predicted controls now available for k ... k+p-1.
         """
         s = self.settings
+        effort = u_last
+        if s.effort == "slot":  # the leader's control at k-1 is not kept: its plan's first
+            effort = u_last - slot_control(np.asarray(leader_plan[0], float), d_ref)
         r = (
             self.displacement_cost(d, d_ref)
-            + s.mu * float(u_last @ u_last)
+            + s.mu * float(effort @ effort)
             + s.sigma * float((u_last - u_before_last) @ (u_last - u_before_last))
         )
         candidate = np.vstack([prev_plan[1:], prev_plan[-1:]])

@@ -5,7 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from controllers.ndmpc import NdmpcProblem, NdmpcSettings
+from controllers.ndmpc import NdmpcProblem, NdmpcSettings, slot_control
+from uuvsim.kinematics import formation_step
 
 
 @pytest.fixture(scope="module")
@@ -145,7 +146,8 @@ def test_stability_bound_is_the_stage_cost_when_predictions_came_true(settings):
     d1 = first.prediction[1]  # the world did what was predicted
     u0 = first.plan[0]
     r = hard.stability_bound(d1, d_ref, u0, np.zeros(3), first.plan, first.prediction, leader)
-    stage = hard.displacement_cost(d1, d_ref) + 0.4 * u0 @ u0 + 1.0 * u0 @ u0
+    effort = u0 - slot_control(leader[0], d_ref)  # the leader flies straight on: its plan's first
+    stage = hard.displacement_cost(d1, d_ref) + 0.4 * effort @ effort + 1.0 * u0 @ u0
     assert r == pytest.approx(stage, rel=1e-9)
     # and the shifted plan's tail meets (20) at that bound, so the hard problem is feasible
     assert hard.min_terminal_stage(d1, d_ref, leader, first.plan) <= r
@@ -188,3 +190,33 @@ def test_the_prediction_and_its_cost_are_the_models_to_the_bit(settings):
         e = d - d_ref
         cost = 10 * e[0] ** 2 + 10 * e[1] ** 2 + 0.5 * np.sin(e[2] / 2) ** 2
         assert problem.displacement_cost(d, d_ref) == float(cost)
+
+
+@pytest.mark.parametrize("d_ref", [(-1.0, 1.0, 0.0), (0.0, 1.4, 0.0), (-1.4, 0.0, 0.3)])
+def test_the_slot_control_holds_the_slot(d_ref):
+    # the control the "slot" effort is measured from keeps d = d_ref over the step, eq. (3)-(4)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        leader = rng.uniform([0.0, -0.1, -0.5], [0.5, 0.1, 0.5])
+        d = np.array(d_ref)
+        np.testing.assert_allclose(
+            formation_step(d, slot_control(leader, d), leader), d, atol=1e-12
+        )
+
+
+def test_a_follower_on_its_slot_beside_a_turning_leader_stays_there_with_the_slot_effort(settings):
+    # (19) as printed pulls every control towards zero: a follower on its slot beside a leader
+    # turning towards it, which must fly faster than the leader, plans to fall behind
+    d_ref = np.array([0.0, 1.4, 0.0])  # the leader 1.4 to its left
+    leader = np.tile([0.2, 0.0, 0.05], (5, 1))
+    held = NdmpcProblem(dataclasses.replace(settings, effort="slot"))
+    printed = NdmpcProblem(dataclasses.replace(settings, effort="absolute"))
+    u_slot = slot_control(leader[0], d_ref) * [1.0, 0.0, 1.0]  # no sway (second order here)
+    lag = {}
+    for name, mpc in (("slot", held), ("absolute", printed)):
+        sol = mpc.solve(d_ref.copy(), d_ref, leader, u_last=u_slot)
+        assert sol.success
+        lag[name] = np.linalg.norm(sol.prediction[-1, :2] - d_ref[:2])
+    # over the horizon: 0.019 units behind with (19) as printed, 0.002 (its sway is barred)
+    assert lag["absolute"] > 0.01
+    assert lag["slot"] < 0.2 * lag["absolute"]

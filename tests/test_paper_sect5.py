@@ -93,3 +93,10 @@ def test_lan_counts_every_message(paper_run):
     assert lan["messages_sent"] == 5 * 121 - 5 - (121 - k_drop)
     assert lan["bytes_sent"] > lan["messages_sent"] * 4
     assert lan["messages_delivered"] <= 4 * lan["messages_sent"]
+
+
+def test_each_reconfiguration_knows_how_long_it_was_left_alone(paper_run):
+    # f2's reconfiguration (k = 60) is disturbed when V1 recovers at k = 80; f3's (k = 100) is
+    # left alone to the end of the 121 samples
+    _, m = paper_run
+    assert [r["undisturbed_samples"] for r in m["reconfigurations"]] == [20, 21]

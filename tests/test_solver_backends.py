@@ -37,7 +37,9 @@ def test_sqp_agrees_with_ipopt_on_recorded_problems(problems):
         if fast.success and base.success:
             assert fast.plan.shape == base.plan.shape
             assert np.all(np.isfinite(fast.prediction))
-            rel = abs(fast.cost - base.cost) / max(abs(base.cost), 1e-12)
+            # relative, above IPOPT's own tolerance: a vehicle holding its slot costs ~1e-5,
+            # where IPOPT's interior point sits ~4e-7 above the optimum
+            rel = max(abs(fast.cost - base.cost) - 1e-6, 0.0) / max(abs(base.cost), 1e-12)
             if np.max(np.abs(fast.plan - base.plan)) <= SAME_MINIMISER:
                 worst = max(worst, rel)
             else:  # another local minimum of the non-convex problem: never a worse one here

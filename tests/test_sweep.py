@@ -214,3 +214,30 @@ def test_kept_logs_are_sent_back_by_the_workers(tmp_path):
         with xr.open_dataset(folder / "trajectory.nc") as log:
             assert log.sizes["sample"] == 8
     assert summarize(rows) == summary
+
+
+def test_re_formation_is_judged_only_where_the_formation_was_left_alone_long_enough():
+    # three reconfigurations: re-formed in 10 with 40 samples to spare; knocked off again after 8
+    # samples, never re-formed; re-formed in 30 with 30 samples before the next fault
+    row = {
+        "status": "ok",
+        "settling": json.dumps([10, None, 30]),
+        "undisturbed": json.dumps([40, 8, 30]),
+        "reconfigurations": 3,
+        "reformed": 2,
+        "collision": False,
+        "collision_distance": 0.3,
+        "min_separation": 1.0,
+        "min_separation_3d": 1.0,
+        "initial_settling": 5,
+        "agreed": True,
+        "standstill_samples": 0,
+        "standstill_longest": 0,
+        "mpc_failures": 0,
+        "mpc_deadlock_breaks": 0,
+    }
+    s = summarize([row])
+    assert s["reformed_within"] == {"20": 1 / 3, "25": 1 / 3, "30": 2 / 3}
+    judged = s["reformed_within_undisturbed"]
+    assert judged["25"] == {"share": 0.5, "reconfigurations": 2}
+    assert judged["30"] == {"share": 1.0, "reconfigurations": 2}

@@ -38,6 +38,22 @@ def healthy_mask(result: RunResult) -> np.ndarray:
     return flying & (rec.leader[:m] >= 0)
 
 
+def _disturbances(result: RunResult) -> list[int]:
+    """Samples at which the formation is knocked off again: a reconfiguration, a vehicle fault.
+
+    A vehicle fault disturbs when it starts (its followers track the stopped vehicle until FTC
+    replaces it) and when it ends (the recovered vehicle rejoins); a communication fault
+    disturbs only through the reconfiguration it may cause.
+    """
+    out = [r.k for r in result.reconfigurations]
+    for spec in result.injector.specs:
+        if spec.kind == "vehicle":
+            out.append(spec.start)
+            if spec.recoverable and spec.duration is not None:
+                out.append(spec.start + spec.duration)
+    return sorted(out)
+
+
 def v0_track(result: RunResult) -> np.ndarray:
     """V0's position at every sample of the run as the fleet flew it (formation units)."""
     return result.record.v0[: result.record.samples, :2].copy()
@@ -59,6 +75,7 @@ def compute_metrics(result: RunResult) -> dict:
         )
         faults.append(entry)
     reconfigs = []
+    disturbances = _disturbances(result)
     for r in result.reconfigurations:
         mats = graph_matrices(result.plan.tree, r.assignment, len(names)).as_lists()
         reconfigs.append(
@@ -71,6 +88,7 @@ def compute_metrics(result: RunResult) -> dict:
                 **mats,
                 "agreed": r.agreed,
                 "settling_samples": settling_samples(errors, mask, r.k, tol),
+                "undisturbed_samples": min([k for k in disturbances if k > r.k] + [m]) - r.k,
             }
         )
     recoveries = []

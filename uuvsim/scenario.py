@@ -186,6 +186,11 @@ class MPC(_Section):
     rho_y: Number = Field(ge=0, description="weight of the cross-track error (18)")
     rho_theta: Number = Field(ge=0, description="weight of the heading error (18)")
     mu: Number = Field(ge=0, description="weight of the controls in (19)")
+    effort: Literal["absolute", "slot"] = Field(
+        "slot",
+        description="mu weighs the controls themselves ((19) as printed: absolute) or their "
+        "departure from the control that holds the slot (slot)",
+    )
     sigma: Number = Field(ge=0, description="weight of the control increments in (19)")
     eta: Number = Field(ge=0, description="weight of keeping the broadcast plan in (19)")
     collision_distance: Number = Field(gt=0, description="d, minimum separation")

@@ -349,6 +349,8 @@ def case_metrics(m: dict) -> dict:
         "reformed": sum(s is not None for s in settling),
         "max_settling": max((s for s in settling if s is not None), default=None),
         "settling": json.dumps(settling),
+        # samples each reconfiguration had before the next fault or reconfiguration
+        "undisturbed": json.dumps([r.get("undisturbed_samples") for r in recs]),
         "agreed": all(r.get("agreed", True) for r in recs),
         "drops": len(m.get("drops", [])),
         "mission_delay_s": m.get("mission_delay_s", 0.0),

@@ -16,6 +16,7 @@ import numpy as np
 TIMING_COLUMNS = ("wall_s", "mpc_median_ms", "mpc_p99_ms", "worker", "worker_peak_rss_mb")
 
 REFORM_WITHIN = (20, 25, 30)  #: samples: the re-formation deadlines the summary counts against
+PER_RECONFIGURATION = ("settling", "undisturbed")  #: row columns holding a JSON list
 
 
 def summarize(rows: list[dict]) -> dict:
@@ -63,6 +64,9 @@ def summarize(rows: list[dict]) -> dict:
         "reformed_within": {
             str(n): (sum(x <= n for x in settle) / recs if recs else None) for n in REFORM_WITHIN
         },
+        # the same among the reconfigurations left that long before the next fault or
+        # reconfiguration: a formation knocked off again before the deadline cannot be judged
+        "reformed_within_undisturbed": _within_undisturbed(ok),
         "mission_delay_s": dist([r.get("mission_delay_s") or 0.0 for r in ok]),
         "settling_samples": dist(settle),
         "initial_settling_samples": dist([s for s in initial if s is not None]),
@@ -84,21 +88,21 @@ def flat_row(row: dict) -> dict:
     """A row as ``cases.csv`` holds it: one value per column, no JSON inside a cell.
 
     ``settling`` becomes ``settling_1``, ``settling_2`` ... (one per reconfiguration, empty:
-    never), ``faults`` becomes ``fault_<name>_<field>``; the fleet's slots and the traceback stay
-    in ``cases.json`` only.
+    never), ``undisturbed`` likewise, ``faults`` becomes ``fault_<name>_<field>``; the fleet's
+    slots and the traceback stay in ``cases.json`` only.
     """
     flat = {}
     for key, value in row.items():
         if key in ("traceback", "fleet"):
             continue
-        if key == "settling" and value:
+        if key in PER_RECONFIGURATION and value:
             for i, samples in enumerate(json.loads(value), 1):
-                flat[f"settling_{i}"] = "" if samples is None else samples
+                flat[f"{key}_{i}"] = "" if samples is None else samples
         elif key == "faults" and value:
             for name, fault in json.loads(value).items():
                 for field, v in fault.items():
                     flat[f"fault_{name}_{field}"] = "" if v is None else v
-        elif key not in ("settling", "faults"):
+        elif key not in (*PER_RECONFIGURATION, "faults"):
             flat[key] = value
     return flat
 
@@ -120,6 +124,21 @@ def write_results(rows: list[dict], summary: dict, out: Path, plot: bool = True)
     if plot:
         written.append(_plot(rows, out / "summary.png"))
     return written
+
+
+def _within_undisturbed(rows: list[dict]) -> dict:
+    """Per deadline n: ``{"share", "reconfigurations"}`` over those undisturbed for n samples."""
+    pairs = []
+    for r in rows:
+        settling = json.loads(r["settling"])
+        undisturbed = json.loads(r.get("undisturbed") or "null") or [None] * len(settling)
+        pairs += zip(settling, undisturbed, strict=True)
+    out = {}
+    for n in REFORM_WITHIN:
+        judged = [s for s, u in pairs if u is not None and u >= n]
+        share = sum(s is not None and s <= n for s in judged) / len(judged) if judged else None
+        out[str(n)] = {"share": share, "reconfigurations": len(judged)}
+    return out
 
 
 def _plot(rows: list[dict], path: Path) -> Path:

@@ -174,7 +174,12 @@ def _summary_text(s: dict, run: dict, out: Path) -> str:
         f"{fmt(s['reformation_rate'])}; settling median {fmt(settle.get('median'), '.0f')}, "
         f"p90 {fmt(settle.get('p90'), '.0f')}, max {fmt(settle.get('max'), '.0f')} samples; "
         "re-formed within "
-        + ", ".join(f"{n}: {fmt(share)}" for n, share in s["reformed_within"].items()),
+        + ", ".join(f"{n}: {fmt(share)}" for n, share in s["reformed_within"].items())
+        + "; of those left undisturbed as long: "
+        + ", ".join(
+            f"{n}: {fmt(w['share'])} of {w['reconfigurations']}"
+            for n, w in s["reformed_within_undisturbed"].items()
+        ),
         f"  solver failures {s['solver_failures']} in {s['cases_with_solver_failures']} cases; "
         f"standstill in {s['standstill_cases']} cases ({s['standstill_cases_over_5']} longer "
         f"than 5 samples, longest {s['standstill_longest']}), {s['deadlock_breaks']} deadlock "
