@@ -3,7 +3,7 @@
 import numpy as np
 import xarray as xr
 
-from tests.test_loc import settings_of
+from tests.test_loc import assert_replays_exactly, settings_of
 from uuvsim.currents import CurrentField
 from uuvsim.estimation.drift import SurfaceDrift
 from uuvsim.estimation.replay import replay
@@ -106,6 +106,7 @@ def test_surface_drift_learns_the_current_and_the_replay_reproduces_the_estimate
             drift=SurfaceDrift(),
         )
     np.testing.assert_allclose(again[:60], est[:60], atol=1e-6)
+    assert_replays_exactly(result, tmp_path / "exact")  # the drift estimate, replayed too
 
 
 def test_ranges_to_every_vehicle_are_logged_and_replayed(tmp_path):
@@ -123,6 +124,7 @@ def test_ranges_to_every_vehicle_are_logged_and_replayed(tmp_path):
             ds, settings_of(sc, True), sc.localization.initial_sigma_m / 100.0, start=est[0]
         )
     np.testing.assert_allclose(again[:45], est[:45], atol=1e-6)
+    assert_replays_exactly(result, tmp_path / "exact")  # ranges to all, replayed to the end
     # more ranges, a better relative estimate than with the leader's range alone
     leader_only = Simulation(load_scenario(scenario_path("paper_sect5_loc"), overrides[1:])).run()
     assert rmse(est, result) < rmse(leader_only.record.estimate, leader_only)

@@ -7,7 +7,7 @@ import xarray as xr
 from tests.test_formation import AFTER_F2, AFTER_F3
 from uuvsim.agent.loc import aekf_settings
 from uuvsim.agent.surface import SurfaceFunction
-from uuvsim.estimation.replay import replay, rmse_relative
+from uuvsim.estimation.replay import replay, replay_exact, rmse_relative
 from uuvsim.report import compute_metrics, write_outputs
 from uuvsim.scenario import load_scenario, scenario_path
 from uuvsim.sensors import VehicleSensors
@@ -52,8 +52,13 @@ def test_paper_results_hold_with_the_aekf_in_the_loop(loc_run):
     assert np.nanmax(np.abs(rec.estimate[: rec.samples, :, :2] - rec.q[: rec.samples, :, :2])) > 0
 
 
-def test_a_fifth_of_the_messages_lost_still_reconfigures_and_keeps_formation():
-    _, m = run("lan.loss_probability=0.2")
+@pytest.fixture(scope="module")
+def lossy_run():
+    return run("lan.loss_probability=0.2")
+
+
+def test_a_fifth_of_the_messages_lost_still_reconfigures_and_keeps_formation(lossy_run):
+    _, m = lossy_run
     check_paper_results(m)
     assert 0.15 < m["lan"]["messages_lost"] / (4 * m["lan"]["messages_sent"]) < 0.25
     assert m["formation_error"]["mean"] is not None
@@ -136,10 +141,10 @@ def test_a_task_change_over_the_wan_takes_effect_on_every_agent_when_received():
         assert agent.v0.controls(upd.effective_k - 1, 1)[0, 0] == pytest.approx(0.2)
 
 
-def test_divergence_guard_fires_when_the_filter_ignores_its_ranges():
+def test_divergence_guard_fires_when_the_filter_ignores_its_ranges(tmp_path):
     shear = 'current={kind="profile", depth=[0, 60], u=[0.0, 0.06], v=[0.0, 0.03]}'
     depths = [f"vehicles.{i}.depth_m={10 * (i + 1)}" for i in range(5)]
-    _, m = run(
+    result, m = run(
         *NO_FAULTS,
         "mission.samples=80",
         "localization.filter=ekf",
@@ -149,6 +154,45 @@ def test_divergence_guard_fires_when_the_filter_ignores_its_ranges():
     )
     assert m["localization"]["divergence_guard_fired"] >= 1
     assert m["localization"]["emergences"] >= 5  # the whole fleet came up
+    # the restarts are in the log: the offline replay restarts the filters where LOC did
+    _, restarts = assert_replays_exactly(result, tmp_path)
+    assert restarts >= 1
+
+
+def assert_replays_exactly(result, folder):
+    """The log re-runs every LOC filter to the logged estimate (1e-6), over the whole run."""
+    write_outputs(result, folder, plot=False)
+    sc, est = result.scenario, result.record.estimate
+    with xr.open_dataset(folder / "trajectory.nc") as ds:
+        again = replay_exact(
+            ds,
+            settings_of(sc, sc.localization.filter == "aekf"),
+            sc.localization.initial_sigma_m / sc.mission.length_unit,
+            est[0],
+            drift=sc.localization.current_from_fixes,
+        )
+        restarts = int((ds["loc_step"].values == 2).sum())
+    m = result.record.samples
+    assert np.all(np.isfinite(est[:m])) and np.all(np.isfinite(again[:m]))
+    np.testing.assert_allclose(again[:m], est[:m], rtol=0, atol=1e-6)
+    return ds, restarts
+
+
+def test_the_log_replays_the_filter_exactly_through_losses_f1_and_the_hand_over(
+    lossy_run, tmp_path
+):
+    # what each filter received is logged: the replay matches over the whole run, while
+    # re-running it on everything measured (as if nothing was lost) departs after f1
+    result, _ = lossy_run
+    ds, _ = assert_replays_exactly(result, tmp_path)
+    main = ds["loc_main"].values
+    assert main[0] == 1 and main[-1] == 2  # V2's filter took over from V1's at f2
+    received = ds["loc_received"].values[1:].sum()
+    assert 0.7 < received / (ds["loc_step"].values[1:].sum() * 5) < 0.9  # a fifth lost
+    sc, est = result.scenario, result.record.estimate
+    with xr.open_dataset(tmp_path / "trajectory.nc") as logged:
+        ideal = replay(logged, settings_of(sc, True), sc.localization.initial_sigma_m / 100, est[0])
+    assert np.abs(ideal - est).max() > 1e-3
 
 
 def test_the_log_holds_what_reruns_the_filter_offline(tmp_path):

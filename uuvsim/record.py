@@ -24,6 +24,96 @@ def _info(long_name: str, units: str = "1") -> dict:
     return {"units": units, "long_name": long_name, "coverage_content_type": "modelResult"}
 
 
+class FilterJournal:
+    """Per sample and agent, the inputs of its LOC filter step (:class:`FilterInputs`).
+
+    Kept in the log so that :func:`uuvsim.estimation.replay.replay_exact` re-runs every filter
+    as it ran: which measurements arrived, the movements each prediction used and which of
+    them were guesses, the guard's restarts, and whose estimate the fleet flew on.
+    """
+
+    STEP_FLAGS = "none step step_then_restart"
+    GUESSED_MASKS = (1, 2)
+    GUESSED_MEANINGS = "guessed_in_prior guessed_in_measured_prediction"
+
+    def __init__(self, samples: int, n: int):
+        self.step = np.zeros((samples, n), np.int8)
+        self.received = np.zeros((samples, n, n), np.int8)
+        self.guessed = np.zeros((samples, n, n), np.int8)
+        self.u_prior = np.full((samples, n, n, 3), np.nan)
+        self.u_measured = np.full((samples, n, n, 3), np.nan)
+        self.main = np.zeros(samples, np.int32)
+
+    def add(self, k: int, agent: int, inputs) -> None:
+        """Store the inputs of agent ``agent``'s (0-based) filter step of sample ``k``."""
+        self.step[k, agent] = 2 if inputs.restarted else 1
+        for j in inputs.received:
+            self.received[k, agent, j - 1] = 1
+        for j in inputs.guessed:
+            self.guessed[k, agent, j - 1] |= 1
+        for j in inputs.measured_guessed:
+            self.guessed[k, agent, j - 1] |= 2
+        if inputs.u_prior is not None:
+            self.u_prior[k, agent] = inputs.u_prior
+        if inputs.u_measured is not None:
+            self.u_measured[k, agent] = inputs.u_measured
+
+    def variables(self, m: int, length_m: float) -> dict:
+        """The journal's NetCDF variables, lengths in metres."""
+        per = ("sample", "vehicle", "other")
+
+        def aux(long_name, units="1", **extra):
+            return {
+                "units": units,
+                "long_name": long_name,
+                "coverage_content_type": "auxiliaryInformation",
+                **extra,
+            }
+
+        out = {
+            "loc_step": (
+                ("sample", "vehicle"),
+                self.step[:m],
+                aux(
+                    "LOC filter step of the vehicle's agent",
+                    flag_values=np.arange(3, dtype=np.int8),
+                    flag_meanings=self.STEP_FLAGS,
+                ),
+            ),
+            "loc_received": (
+                per,
+                self.received[:m],
+                aux("measurement of sample k-1 from other used by the vehicle's LOC filter"),
+            ),
+            "loc_guessed": (
+                per,
+                self.guessed[:m],
+                aux(
+                    "movement of other guessed by the vehicle's LOC filter",
+                    flag_masks=np.array(self.GUESSED_MASKS, dtype=np.int8),
+                    flag_meanings=self.GUESSED_MEANINGS,
+                ),
+            ),
+            "loc_main": (
+                "sample",
+                self.main[:m],
+                aux("vehicle whose LOC estimate is x_est, y_est, theta_est (0: none)"),
+            ),
+        }
+        parts = (("forward", length_m, "m"), ("lateral", length_m, "m"), ("turn", 1.0, "rad"))
+        for which, data, what in (
+            ("prior", self.u_prior, "k-1 to k its broadcast prior was predicted with"),
+            ("measured", self.u_measured, "k-2 to k-1 its prior of k-1 was predicted with"),
+        ):
+            for c, (name, scale, units) in enumerate(parts):
+                out[f"loc_{which}_{name}"] = (
+                    per,
+                    data[:m, :, :, c] * scale,
+                    aux(f"{name} movement of other from {what} by the vehicle's filter", units),
+                )
+        return out
+
+
 class RunRecord:
     """Arrays of a run, filled sample by sample (formation units inside, SI in the log)."""
 
@@ -55,6 +145,19 @@ class RunRecord:
         self.v0 = np.full((samples, 3), np.nan)  # V0 as the fleet flew it (paced or fixed)
         self.v0_delay = np.zeros(samples)  # samples V0 is behind its fixed schedule
         self.nees_dim = np.zeros(samples, dtype=np.int32)  # its dimension (3 per pair)
+        self.loc = None  # FilterJournal: what each agent's LOC filter took from the LAN
+
+    def add_filter_inputs(self, k: int, steps: dict, main: int | None) -> None:
+        """Store what the LOC filters took at ``k``.
+
+        ``steps`` maps 0-based agents to their :class:`uuvsim.agent.loc.FilterInputs`; ``main``
+        is the 0-based agent whose estimate is the logged one (None: none).
+        """
+        if self.loc is None:
+            self.loc = FilterJournal(self.capacity, len(self.names))
+        for agent, inputs in steps.items():
+            self.loc.add(k, agent, inputs)
+        self.loc.main[k] = 0 if main is None else main + 1
 
     def add(
         self,
@@ -161,6 +264,8 @@ class RunRecord:
                     "coverage_content_type": "physicalMeasurement",
                 },
             )
+        if self.loc is not None:
+            extra.update(self.loc.variables(m, length_m))
         ds = xr.Dataset(
             {
                 "x": var(
@@ -345,7 +450,7 @@ class RunRecord:
                             {"long_name": "vehicle number ranged to (1-based)"},
                         )
                     }
-                    if extra
+                    if "meas_range_all" in extra or self.loc is not None
                     else {}
                 ),
                 "time": (

@@ -352,6 +352,7 @@ class Simulation:
                     *self._localization_record(q, lead),
                 )
                 record.add_readings(k, readings)
+                self._journal(k)
                 v0 = self.flown_v0
                 record.v0[k], record.v0_delay[k] = v0.pose(k), v0.delay(k)
                 self._fly_sample(k, fleet_lowctrl, on_tick)
@@ -450,6 +451,19 @@ class Simulation:
                 score = relative_nees(x, q.ravel(), cov, pairs) if pairs else np.nan
                 return x.reshape(len(self.names), 3).copy(), score, 3 * len(pairs)
         return None, np.nan, 0
+
+    def _journal(self, k: int) -> None:
+        """Log what every LOC filter took from the LAN at k (for the exact offline replay)."""
+        located = [(i, a.loc) for i, a in enumerate(self.agents) if a.loc is not None]
+        if not located:
+            return
+        steps = {i: loc.inputs for i, loc in located if loc.inputs and loc.inputs.k == k}
+        # the agent whose estimate _localization_record logs
+        main = next(
+            (i for i, loc in located if loc.prior is not None and self.agents[i].is_main_leader),
+            None,
+        )
+        self.record.add_filter_inputs(k, steps, main)
 
     def _mirror_mission_updates(self, k: int) -> None:
         """Follow the TASK changes the agents applied, for the truth-side formation error."""

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import copy
 from collections import deque
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -93,6 +94,7 @@ class Localization:
         self.gps_fixes = 0
         self.last_fix = 0  # sample of the main leader's newest GPS fix (0: the briefing's)
         self.last_step = None
+        self.inputs: FilterInputs | None = None  # what the last filter step took from the LAN
         self._main_before = 0  # the main leader as this agent knew it at the last filter step
         self.filter_k = 0  # the sample the filter's state is for
         self.prior: tuple[np.ndarray, np.ndarray] | None = None  # (x, P) broadcast for k
@@ -180,36 +182,14 @@ class Localization:
         meas = [m for m in knowledge.measurements if m.k == k - 1]
         if any(m.gps is not None and m.sender == main_then for m in meas):
             self.last_fix = k - 1
-        prior = self.filter  # at k = 0 the filter's state is the prior for k
+        inputs = self._inputs(k, meas, knowledge)
+        prior, step = filter_step(self.filter, self.drift, meas, inputs, self.guess_cov)
         if k > 0:
-            if self.filter_k < k - 1:
-                self._predict_measured(k, meas, knowledge)  # prior for k-1
-            if self.drift is not None:
-                x_prior = self.filter.x.reshape(self.n, 3)
-                fixes = {m.sender: (x_prior[m.sender - 1, :2], m.gps) for m in meas if m.gps}
-                self.drift.observe(k - 1, fixes)
-            self.last_step = self.filter.update(self._measurements(meas))  # posterior for k-1
+            self.last_step = step
             self.filter_k = k - 1
             self.gps_fixes += sum(1 for m in meas if m.gps is not None)
-            applied = {m.sender: m.applied for m in meas}
-            u = np.array(
-                [
-                    applied.get(j, knowledge.predicted_controls(j, k - 1)[0])
-                    for j in range(1, self.n + 1)
-                ]
-            )
-            # neither its measurement nor its plan of k-1 arrived: its movement is a guess
-            guessed = {
-                j
-                for j in range(1, self.n + 1)
-                if j not in applied and not knowledge.prediction_is_fresh(j, k, 1)
-            }
-            prior = copy.deepcopy(self.filter)
-            prior.predict(u.ravel())  # prior for sample k, to broadcast
-            self._drift_along(prior)
-            for j in guessed:
-                prior.add_process_noise(j - 1, self.guess_cov)
-            self._carried, self._guessed = u, guessed
+            self._carried, self._guessed = inputs.u_prior, set(inputs.guessed)
+        self.inputs = inputs
         self.prior = (prior.x, prior.P)
         self._guard(meas, pairs_desired)
         q = prior.x.reshape(self.n, 3).copy()
@@ -218,58 +198,45 @@ class Localization:
         drift = None if self.drift is None else tuple(float(c) for c in self.drift.per_sample)
         return Estimate(self.index, k, k, q, drift)
 
-    def _drift_along(self, ekf: AdaptiveEkf) -> None:
-        """Add the estimated current's drift of one sample to a prediction."""
-        if self.drift is not None:
-            ekf.translate(self.drift.per_sample)
-
-    def _predict_measured(self, k: int, meas: list[Measurement], knowledge) -> None:
-        """Predict the filter from k-2 to k-1 with the movements the vehicles measured.
-
-        A vehicle whose dead reckoning did not arrive moves as the last broadcast prior had it
-        move (its applied control of k-2, else its plan), with the same uncertainty.
-        """
-        moved = {m.sender: m.moved for m in meas if m.moved is not None}
-        carried = self._carried
-        if carried is None:  # a filter started without a broadcast before: the plans
-            carried = np.array(
-                [knowledge.predicted_controls(j, k - 2)[0] for j in range(1, self.n + 1)]
+    def _inputs(self, k: int, meas: list[Measurement], knowledge) -> FilterInputs:
+        """What the filter step of sample k takes from the LAN, as explicit values."""
+        if k == 0:
+            return FilterInputs(k, ())
+        u_measured, measured_guessed = None, frozenset()
+        if self.filter_k < k - 1:  # the prior for k-1, from the movements the vehicles measured
+            # a vehicle whose dead reckoning did not arrive moves as the last broadcast prior had
+            # it move (its applied control of k-2, else its plan), with the same uncertainty
+            moved = {m.sender: m.moved for m in meas if m.moved is not None}
+            carried = self._carried
+            if carried is None:  # a filter started without a broadcast before: the plans
+                carried = np.array(
+                    [knowledge.predicted_controls(j, k - 2)[0] for j in range(1, self.n + 1)]
+                )
+            u_measured = np.array(
+                [moved.get(j, carried[j - 1]) for j in range(1, self.n + 1)], float
             )
-        u = np.array([moved.get(j, carried[j - 1]) for j in range(1, self.n + 1)], float)
-        self.filter.predict(u.ravel())
-        self._drift_along(self.filter)
-        for j in self._guessed - set(moved):
-            self.filter.add_process_noise(j - 1, self.guess_cov)
+            measured_guessed = frozenset(self._guessed - set(moved))
+        applied = {m.sender: m.applied for m in meas}
+        u_prior = np.array(
+            [
+                applied.get(j, knowledge.predicted_controls(j, k - 1)[0])
+                for j in range(1, self.n + 1)
+            ],
+            float,
+        )
+        # neither its measurement nor its plan of k-1 arrived: its movement is a guess
+        guessed = frozenset(
+            j
+            for j in range(1, self.n + 1)
+            if j not in applied and not knowledge.prediction_is_fresh(j, k, 1)
+        )
+        received = tuple(sorted(m.sender for m in meas))
+        return FilterInputs(k, received, u_measured, measured_guessed, u_prior, guessed)
 
     def hand_over(self) -> None:
         """Stop the guard: the agent is no longer the main leader."""
         self.guard_gaps.clear()
         self.settled_for = 0
-
-    def _measurements(self, meas: list[Measurement]) -> Measurements:
-        pairs, ranges, head_ids, heads, gps_ids, gps = [], [], [], [], [], []
-        for m in sorted(meas, key=lambda m: m.sender):
-            if m.ranges is not None:  # to every vehicle heard (the leader among them)
-                for j, r in m.ranges:
-                    pairs.append((j - 1, m.sender - 1))
-                    ranges.append(r)
-            elif m.leader and np.isfinite(m.range):
-                pairs.append((m.leader - 1, m.sender - 1))
-                ranges.append(m.range)
-            if np.isfinite(m.heading):
-                head_ids.append(m.sender - 1)
-                heads.append(m.heading)
-            if m.gps is not None:
-                gps_ids.append(m.sender - 1)
-                gps.append(m.gps)
-        return Measurements(
-            range_pairs=pairs,
-            ranges=ranges,
-            heading_ids=head_ids,
-            headings=heads,
-            gps_ids=gps_ids,
-            gps=np.array(gps).reshape(-1, 2),
-        )
 
     def _guard(self, meas: list[Measurement], pairs_desired: dict) -> None:
         """Divergence guard: measured ranges far from desired while the estimate says settled."""
@@ -297,10 +264,104 @@ class Localization:
             self.guard_fired += 1
             self.guard_gaps.clear()
             # restart from the current estimate with a broad covariance; GPS fixes re-anchor it
-            p0 = initial_variances(self.n, self.initial_sigma * 3, np.radians(10.0))
+            p0 = restart_variances(self.n, self.initial_sigma)
             self.filter = AdaptiveEkf(self.filter.x, p0, self.settings)
+            if self.inputs is not None:
+                self.inputs.restarted = True
             return True
         return False
+
+
+def restart_variances(n: int, initial_sigma: float) -> np.ndarray:
+    """The broad covariance the divergence guard restarts a filter with."""
+    return initial_variances(n, initial_sigma * 3, np.radians(10.0))
+
+
+@dataclass
+class FilterInputs:
+    """What one LOC filter step took from the LAN: with the filter's state, all it depends on.
+
+    The run's log keeps these per agent and sample, so that the filter can be re-run offline
+    exactly as it ran (:func:`uuvsim.estimation.replay.replay_exact`) whatever the LAN lost.
+    Vehicles are 1-based; movements are (forward, lateral, turn) per sample, formation units.
+    """
+
+    k: int
+    received: tuple[int, ...]  #: senders whose measurements of k-1 the step used
+    #: movements k-2 -> k-1 the prior of k-1 was predicted with (None: no such prediction)
+    u_measured: np.ndarray | None = None
+    measured_guessed: frozenset[int] = frozenset()  #: of those, the guessed ones
+    u_prior: np.ndarray | None = None  #: movements k-1 -> k of the broadcast prior
+    guessed: frozenset[int] = frozenset()  #: of those, the guessed ones
+    restarted: bool = False  #: the divergence guard restarted the filter after the step
+
+
+def filter_step(
+    ekf: AdaptiveEkf,
+    drift: SurfaceDrift | None,
+    meas: list[Measurement],
+    inputs: FilterInputs,
+    guess_cov: np.ndarray,
+):
+    """One LOC filter step on explicit inputs; ``ekf`` (and ``drift``) advance in place.
+
+    The prior of k-1 is predicted with the measured movements (if the filter is not there
+    yet), updated with the measurements of k-1, and carried to k with ``inputs.u_prior``.
+    Returns the prior for k (a copy; ``ekf`` itself at k = 0) and the update's step record.
+    LOC and the offline replay both call this, so they cannot drift apart.
+    """
+    if inputs.k == 0:
+        return ekf, None  # at k = 0 the filter's state is the prior for k
+    if inputs.u_measured is not None:
+        ekf.predict(inputs.u_measured.ravel())
+        _drift_along(ekf, drift)
+        for j in inputs.measured_guessed:
+            ekf.add_process_noise(j - 1, guess_cov)
+    if drift is not None:
+        n = len(inputs.u_prior)
+        x_prior = ekf.x.reshape(n, 3)
+        fixes = {m.sender: (x_prior[m.sender - 1, :2], m.gps) for m in meas if m.gps}
+        drift.observe(inputs.k - 1, fixes)
+    step = ekf.update(measurements_of(meas))  # posterior for k-1
+    prior = copy.deepcopy(ekf)
+    prior.predict(inputs.u_prior.ravel())  # prior for sample k, to broadcast
+    _drift_along(prior, drift)
+    for j in inputs.guessed:
+        prior.add_process_noise(j - 1, guess_cov)
+    return prior, step
+
+
+def _drift_along(ekf: AdaptiveEkf, drift: SurfaceDrift | None) -> None:
+    """Add the estimated current's drift of one sample to a prediction."""
+    if drift is not None:
+        ekf.translate(drift.per_sample)
+
+
+def measurements_of(meas: list[Measurement]) -> Measurements:
+    """The filter's measurement set from the Measurement messages of one sample."""
+    pairs, ranges, head_ids, heads, gps_ids, gps = [], [], [], [], [], []
+    for m in sorted(meas, key=lambda m: m.sender):
+        if m.ranges is not None:  # to every vehicle heard (the leader among them)
+            for j, r in m.ranges:
+                pairs.append((j - 1, m.sender - 1))
+                ranges.append(r)
+        elif m.leader and np.isfinite(m.range):
+            pairs.append((m.leader - 1, m.sender - 1))
+            ranges.append(m.range)
+        if np.isfinite(m.heading):
+            head_ids.append(m.sender - 1)
+            heads.append(m.heading)
+        if m.gps is not None:
+            gps_ids.append(m.sender - 1)
+            gps.append(m.gps)
+    return Measurements(
+        range_pairs=pairs,
+        ranges=ranges,
+        heading_ids=head_ids,
+        headings=heads,
+        gps_ids=gps_ids,
+        gps=np.array(gps).reshape(-1, 2),
+    )
 
 
 def aekf_settings(
