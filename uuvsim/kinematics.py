@@ -10,13 +10,27 @@ import numpy as np
 
 
 def rotation(alpha: float) -> np.ndarray:
-    """T(alpha): the world-to-body rotation of the paper, a 3x3 matrix acting on (x, y, theta)."""
+    """T(alpha): the paper's world-to-body rotation, a 3x3 matrix acting on (x, y, theta).
+
+    Parameters
+    ----------
+    alpha : float
+        Heading of the body frame [rad].
+
+    Returns
+    -------
+    numpy.ndarray
+        ``[[cos, sin, 0], [-sin, cos, 0], [0, 0, 1]]``.
+    """
     c, s = np.cos(alpha), np.sin(alpha)
     return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def wrap_angle(angle):
-    """Wrap an angle (or an array of angles) to [-pi, pi)."""
+    """Wrap an angle (or an array of angles) to [-pi, pi).
+
+    The one wrap of the package: FORMCTRL's displacements, the sensors and LOC's innovations.
+    """
     return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
 
 

@@ -150,7 +150,7 @@ class AekfStep:
     x, P : numpy.ndarray
         Updated state q_{k+1|k+1} and covariance P_{k+1|k+1}.
     innovations : numpy.ndarray
-        gamma = z - G(q_{k+1|k}), heading rows wrapped to (-pi, pi]; only measurements present.
+        gamma = z - G(q_{k+1|k}), heading rows wrapped to [-pi, pi); only measurements present.
     innovation_cov : numpy.ndarray
         S = C P_{k+1|k} C^T + R.
     measurement_keys : list of tuple
@@ -472,7 +472,7 @@ def initial_variances(
 
 
 def state_error(x_est, x_true) -> np.ndarray:
-    """Return ``x_est - x_true`` with every heading entry wrapped to (-pi, pi].
+    """Return ``x_est - x_true`` with every heading entry wrapped to [-pi, pi).
 
     Parameters
     ----------

@@ -27,43 +27,10 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from uuvsim.errors import UserError
+from uuvsim.kinematics import rotation, wrap_angle  # noqa: F401  (re-exported)
 
 #: Kinds of scalar measurement, used to key the adaptive noise estimates.
 RANGE, HEADING, GPS_X, GPS_Y = "range", "heading", "gps_x", "gps_y"
-
-
-def wrap_angle(angle):
-    """Wrap angles to the interval (-pi, pi].
-
-    Parameters
-    ----------
-    angle : float or numpy.ndarray
-        Angles [rad].
-
-    Returns
-    -------
-    float or numpy.ndarray
-        The same angles, wrapped.
-    """
-    wrapped = np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
-    return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
-
-
-def rotation(alpha: float) -> np.ndarray:
-    """Return the paper's T(alpha), the 3x3 rotation from the world frame to a body frame.
-
-    Parameters
-    ----------
-    alpha : float
-        Heading of the body frame [rad].
-
-    Returns
-    -------
-    numpy.ndarray
-        ``[[cos, sin, 0], [-sin, cos, 0], [0, 0, 1]]``.
-    """
-    c, s = np.cos(alpha), np.sin(alpha)
-    return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def predict_poses(q: np.ndarray, u: np.ndarray) -> np.ndarray:
