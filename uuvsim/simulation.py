@@ -442,15 +442,22 @@ class Simulation:
         code = {"communication": 1, "vehicle": 2}
         return [code.get(self.injector.truth_state(i + 1, k), 0) for i in range(len(self.names))]
 
+    def _flown_estimate(self) -> int | None:
+        """The (0-based) agent whose LOC estimate the fleet navigates on: the main leader's."""
+        for i, agent in enumerate(self.agents):
+            if agent.loc is not None and agent.loc.prior is not None and agent.is_main_leader:
+                return i
+        return None
+
     def _localization_record(self, q: np.ndarray, lead: np.ndarray):
         """The main leader's estimate q_{k|k-1} and the NEES of its leader-follower offsets."""
-        for agent in self.agents:
-            if agent.loc is not None and agent.loc.prior is not None and agent.is_main_leader:
-                x, cov = agent.loc.prior
-                pairs = [(int(lead[i]) - 1, i) for i in range(len(lead)) if lead[i] > 0]
-                score = relative_nees(x, q.ravel(), cov, pairs) if pairs else np.nan
-                return x.reshape(len(self.names), 3).copy(), score, 3 * len(pairs)
-        return None, np.nan, 0
+        main = self._flown_estimate()
+        if main is None:
+            return None, np.nan, 0
+        x, cov = self.agents[main].loc.prior
+        pairs = [(int(lead[i]) - 1, i) for i in range(len(lead)) if lead[i] > 0]
+        score = relative_nees(x, q.ravel(), cov, pairs) if pairs else np.nan
+        return x.reshape(len(self.names), 3).copy(), score, 3 * len(pairs)
 
     def _journal(self, k: int) -> None:
         """Log what every LOC filter took from the LAN at k (for the exact offline replay)."""
@@ -458,12 +465,7 @@ class Simulation:
         if not located:
             return
         steps = {i: loc.inputs for i, loc in located if loc.inputs and loc.inputs.k == k}
-        # the agent whose estimate _localization_record logs
-        main = next(
-            (i for i, loc in located if loc.prior is not None and self.agents[i].is_main_leader),
-            None,
-        )
-        self.record.add_filter_inputs(k, steps, main)
+        self.record.add_filter_inputs(k, steps, self._flown_estimate())
 
     def _mirror_mission_updates(self, k: int) -> None:
         """Follow the TASK changes the agents applied, for the truth-side formation error."""

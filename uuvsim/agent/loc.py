@@ -34,6 +34,8 @@ from uuvsim.estimation.models import predict_poses
 from uuvsim.messages import Estimate, Measurement
 
 SETTLED_SAMPLES = 3  # samples the estimated formation must be settled before the guard arms
+#: covariance of a guessed movement: half the largest move and turn per sample, squared
+GUESS_COV = np.diag([0.25**2, 0.25**2, 0.5**2])
 
 
 class Localization:
@@ -101,8 +103,6 @@ class Localization:
         # the movements the last broadcast prior was predicted with, and which were guesses
         self._carried: np.ndarray | None = None
         self._guessed: set[int] = set()
-        # covariance of a guessed movement: half the largest move and turn per sample, squared
-        self.guess_cov = np.diag([0.25**2, 0.25**2, 0.5**2])
 
     # -- every agent --------------------------------------------------------------------------
     def take_estimate(self, estimate: Estimate | None) -> None:
@@ -183,7 +183,7 @@ class Localization:
         if any(m.gps is not None and m.sender == main_then for m in meas):
             self.last_fix = k - 1
         inputs = self._inputs(k, meas, knowledge)
-        prior, step = filter_step(self.filter, self.drift, meas, inputs, self.guess_cov)
+        prior, step = filter_step(self.filter, self.drift, meas, inputs, GUESS_COV)
         if k > 0:
             self.last_step = step
             self.filter_k = k - 1

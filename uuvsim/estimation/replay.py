@@ -28,10 +28,7 @@ import numpy as np
 
 from uuvsim.estimation.aekf import AdaptiveEkf, AekfSettings, initial_variances
 from uuvsim.estimation.drift import SurfaceDrift
-from uuvsim.estimation.models import Measurements
 from uuvsim.messages import Measurement
-
-GUESS_COV = np.diag([0.25**2, 0.25**2, 0.5**2])  #: LOC's covariance of a guessed movement
 
 
 def replay_exact(
@@ -62,7 +59,7 @@ def replay_exact(
     KeyError
         If the log has no ``loc_step`` (a run without LOC, or an older log).
     """
-    from uuvsim.agent.loc import FilterInputs, filter_step, restart_variances
+    from uuvsim.agent.loc import GUESS_COV, FilterInputs, filter_step, restart_variances
 
     L = float(ds.attrs["length_unit_m"])
     if start is None:
@@ -192,11 +189,9 @@ def replay(
         np.stack([ds["v"].values * ts / L, ds["s"].values * ts / L, ds["w"].values * ts], axis=-1)
     )
     moved = _dead_reckoning(ds, L, u.shape)
-    heading = ds["meas_heading"].values
-    rng = ds["meas_range"].values / L
-    to = ds["range_to"].values
-    rng_all = ds["meas_range_all"].values / L if "meas_range_all" in ds else None
-    gx, gy = ds["meas_gps_x"].values / L, ds["meas_gps_y"].values / L
+    from uuvsim.agent.loc import measurements_of
+
+    logged = _logged_measurements(ds, L)
     out = np.full((m, n, 3), np.nan)
     if drift is not None:
         drift.fixed_at(0, range(1, n + 1))
@@ -217,33 +212,17 @@ def replay(
             step = np.where(np.isfinite(moved[k]), moved[k], u[k - 1])
             ekf.predict(step.ravel())
             along(ekf)
-        pairs, ranges, gps_ids, gps = [], [], [], []
-        fixes = {}
-        for i in range(n):
-            if rng_all is not None:  # ranges to every vehicle heard, as LOC takes them
-                for j in np.flatnonzero(np.isfinite(rng_all[k, i])):
-                    pairs.append((int(j), i))
-                    ranges.append(rng_all[k, i, j])
-            elif to[k, i] > 0 and np.isfinite(rng[k, i]):
-                pairs.append((int(to[k, i]) - 1, i))
-                ranges.append(rng[k, i])
-            if np.isfinite(gx[k, i]):
-                gps_ids.append(i)
-                gps.append((gx[k, i], gy[k, i]))
-                fixes[i + 1] = (ekf.x[3 * i : 3 * i + 2], gps[-1])
+        meas = [logged(k, j) for j in range(1, n + 1)]  # all of them, as if none was lost
         if drift is not None:
-            drift.observe(k, fixes)
-        ok = np.isfinite(heading[k])
-        ekf.update(
-            Measurements(
-                range_pairs=pairs,
-                ranges=ranges,
-                heading_ids=np.flatnonzero(ok).tolist(),
-                headings=heading[k][ok].tolist(),
-                gps_ids=gps_ids,
-                gps=np.array(gps).reshape(-1, 2),
+            drift.observe(
+                k,
+                {
+                    m.sender: (ekf.x[3 * m.sender - 3 : 3 * m.sender - 1], m.gps)
+                    for m in meas
+                    if m.gps
+                },
             )
-        )
+        ekf.update(measurements_of(meas))
     return out
 
 
