@@ -177,8 +177,7 @@ class CompiledSqp:
             oracle = fn[f"{name}_fg"]
         else:
             oracle = {"x": xr, "p": p, "f": f_r, "g": g_k}
-        with _quiet_stdout:  # qpOASES prints its licence banner when a QP memory is created
-            self._sqp = ca.nlpsol(f"{name}_sqp", "sqpmethod", oracle, opts)
+        self._sqp_definition = (f"{name}_sqp", "sqpmethod", oracle, opts)
         self._check = fn[f"{name}_check"]
         self._free, self._kept = free, kept
         # Bound numpy buffers: a call costs microseconds instead of CasADi's argument conversion
@@ -193,13 +192,9 @@ class CompiledSqp:
             "lam_x0": np.zeros(nr),
             "lam_g0": np.zeros(nk),
         }
+        self.clear_memory()  # builds the SQP method
         self._res = {name_: np.zeros(self._sqp.nnz_out(name_)) for name_ in self._sqp.name_out()}
-        with _quiet_stdout:  # a buffer has its own memory, and so its own QP solver
-            self._sqp_buffer, self._sqp_eval = bind_buffers(
-                self._sqp,
-                [self._in[name_] for name_ in self._sqp.name_in()],
-                [self._res[name_] for name_ in self._sqp.name_out()],
-            )
+        self._bind_sqp()
         self._check_out = [np.zeros(self._check.nnz_out(i)) for i in range(self._check.n_out())]
         check_args = [self._res["x"], self._in["p"], self._res["lam_g"], self._res["lam_x"]]
         self._check_buffer, self._check_eval = bind_buffers(
@@ -215,6 +210,27 @@ class CompiledSqp:
             **(rescue_options or {}),
         }
         self._rescue = ca.nlpsol(f"{name}_rescue", "ipopt", nlp, rescue)
+
+    def clear_memory(self) -> None:
+        """Forget what earlier solves left behind: the SQP method built again, as when new.
+
+        qpOASES hot-starts each QP from the working set of the last one it solved, so a solve
+        depends (slightly) on the solves before it; a problem reused by a new run starts clean.
+        A new buffer is not enough: CasADi hands a released QP memory, working set and all, to
+        the next buffer that asks for one.
+        """
+        with _quiet_stdout:  # qpOASES prints its licence banner when a QP memory is created
+            self._sqp = ca.nlpsol(*self._sqp_definition)
+        if hasattr(self, "_res"):
+            self._bind_sqp()
+
+    def _bind_sqp(self) -> None:
+        with _quiet_stdout:  # a buffer has its own memory, and so its own QP solver
+            self._sqp_buffer, self._sqp_eval = bind_buffers(
+                self._sqp,
+                [self._in[name_] for name_ in self._sqp.name_in()],
+                [self._res[name_] for name_ in self._sqp.name_out()],
+            )
 
     def _run_sqp(self) -> tuple[bool, bool, tuple[float, float, float]]:
         """Run the SQP method on the bound inputs.

@@ -440,6 +440,11 @@ class GliderLowLevelController:
         """The heading (or course) reference now [rad]."""
         return float(core.heading_ref(self._state[0]))
 
+    @property
+    def band_now(self) -> tuple[float, float]:
+        """The depth band flown now [m]: (upper, lower); (0, 0) while surfacing."""
+        return float(self._state[0]["band_upper"]), float(self._state[0]["band_lower"])
+
     # -- helpers -----------------------------------------------------------------------------
 
     def _speed_limits(self) -> tuple[float, float]:

@@ -724,6 +724,11 @@ class NdmpcProblem:
         else:
             raise ValueError(f"unknown ND-MPC solver {s.solver!r}: expected 'ipopt' or 'sqp'")
 
+    def clear_memory(self) -> None:
+        """Forget what earlier solves left in the solver (qpOASES' hot start), as if new."""
+        if self._fast is not None:
+            self._fast.clear_memory()
+
     # -- figures of the problem on floats --------------------------------------------------------
     def terminal_stage(self, plan, d, d_ref, leader_plan, prev_plan) -> float:
         """Left side of (20) for ``plan``'s last control (needs stability != 'off')."""

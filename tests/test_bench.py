@@ -15,6 +15,8 @@ def test_bench_json_structure_on_a_tiny_configuration():
         scaling_runs=2,
         mujoco_samples=1,
         mujoco_runs=2,
+        env_samples=1,
+        env_runs=2,
     )
     report = json.loads(json.dumps(run_bench(config)))
     mpc = report["mpc"]
@@ -35,4 +37,8 @@ def test_bench_json_structure_on_a_tiny_configuration():
         assert len(row["runs_per_agent_ms"]) == 2 * {2: 2, 3: 1}[row["n"]]
         assert min(row["runs_per_agent_ms"]) <= row["per_agent_ms"] <= max(row["runs_per_agent_ms"])
         assert abs(row["per_agent_ms"] * row["n"] * row["samples"] / 1e3 - row["total_s"]) < 1e-9
-    assert "Scaling" in format_table(report)
+    env = report["env"]
+    assert env["ticks"] == 60  # one 30 s sample of 0.5 s ticks
+    assert abs(env["ratio"] - env["env_ticks_per_s"] / env["flight_ticks_per_s"]) < 1e-12
+    assert len(env["runs_env_ticks_per_s"]) == len(env["runs_flight_ticks_per_s"]) == 2
+    assert "Scaling" in format_table(report) and "dm_control environment" in format_table(report)

@@ -283,15 +283,15 @@ def nan_in_controller(monkeypatch):
     """V3's agent computes a NaN control in sample NAN_AT."""
     from uuvsim.agent.module import Agent
 
-    original = Agent.step
+    original = Agent.act
 
-    def step(self, k, sensed):
-        out = original(self, k, sensed)
-        if k == NAN_AT and self.index == 3:
+    def act(self, decision):
+        out = original(self, decision)
+        if decision.k == NAN_AT and self.index == 3:
             out.applied = np.full_like(out.applied, np.nan)
         return out
 
-    monkeypatch.setattr(Agent, "step", step)
+    monkeypatch.setattr(Agent, "act", act)
     return NAN_AT, "non-finite control"  # sample NAN_AT is not logged
 
 

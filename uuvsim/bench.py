@@ -7,6 +7,8 @@
 (b) The kinematic paper scenario: wall time of whole runs (median).
 (c) The MuJoCo fleet: raw ``mj_step`` rate against the full stack, when the MuJoCo plant exists.
 (d) Scaling: wedge fleets of several sizes, cost per agent-sample and in total.
+(e) The dm_control environment (``uuvsim.envs``) at ``"lowctrl"``: LOWCTRL ticks per second with
+    one vehicle driven from outside, against the plant's compiled flight of the same fleet.
 
 Every figure is a median of repeats: the machine is shared and noisy.
 """
@@ -57,6 +59,8 @@ class BenchConfig:
     mujoco_scenario: str = "paper_sect5_mujoco"
     mujoco_samples: int | None = None  # None: the whole mission, faults and surfacing included
     mujoco_runs: int = 3
+    env_samples: int = 10  # formation samples of each environment episode and flight
+    env_runs: int = 3
     overrides: list[str] = field(default_factory=list)
 
 
@@ -322,14 +326,60 @@ def bench_scaling(config: BenchConfig) -> list[dict]:
     return rows
 
 
+def bench_env(config: BenchConfig) -> dict:
+    """(e): the ``lowctrl`` environment's ticks per second against the compiled flight.
+
+    The flight is ``Simulation.run`` of the MuJoCo scenario (every LOWCTRL sample of a formation
+    sample in one compiled call); the environment flies the same mission with its first vehicle
+    driven from outside, one step per tick, its actions LOWCTRL's own advice (the same flight),
+    observations and rewards computed at every step. Set-up and reset are excluded. The two
+    alternate ``env_runs`` times; rates are medians, the ratio is theirs.
+    """
+    from uuvsim import envs
+    from uuvsim.simulation import Simulation
+
+    extra = [f"mission.samples={config.env_samples}"]
+    scenario = _scenario(
+        dataclasses.replace(config, scenario=config.mujoco_scenario, paper_samples=None), extra
+    )
+    first = scenario.vehicle_names[0]
+    env = envs.make(scenario, control="lowctrl", vehicles=[first])
+    flight, stepped = [], []
+    for _ in range(max(config.env_runs, 1)):
+        sim = Simulation(scenario, problems=env.physics.mission.sim.problems)
+        t0 = time.perf_counter()
+        sim.run()
+        flight.append(config.env_samples * sim.ticks / (time.perf_counter() - t0))
+        step = env.reset()
+        ticks, t0 = 0, time.perf_counter()
+        while not step.last():
+            step = env.step({first: step.observation[f"{first}/lowctrl_advice"]})
+            ticks += 1
+        stepped.append(ticks / (time.perf_counter() - t0))
+    env.close()
+    rate, compiled = float(np.median(stepped)), float(np.median(flight))
+    return {
+        "env_ticks_per_s": rate,
+        "flight_ticks_per_s": compiled,
+        "ratio": rate / compiled,
+        "runs_env_ticks_per_s": stepped,
+        "runs_flight_ticks_per_s": flight,
+        "ticks": ticks,
+        "vehicles": len(scenario.vehicles),
+        "scenario": config.mujoco_scenario,
+    }
+
+
 def run_bench(config: BenchConfig | None = None) -> dict:
-    """All four measurements as one JSON-ready dict (see the module docstring)."""
+    """All five measurements as one JSON-ready dict (see the module docstring)."""
     config = config or BenchConfig()
     mpc = bench_mpc(config)
     paper = bench_paper(config)
     mujoco, reason = bench_mujoco(config)
     scaling = bench_scaling(config)
+    env = bench_env(config)
     return {
+        "env": env,
         "mpc": mpc,
         "paper_kinematic_s": paper["median_s"],
         "paper_kinematic_runs_s": paper["runs"],
@@ -368,6 +418,11 @@ def format_table(report: dict) -> str:
             f"MuJoCo fleet: raw {mj['raw_steps_per_s']:.0f} steps/s, full stack "
             f"{mj['full_steps_per_s']:.0f} steps/s (ratio {mj['ratio']:.2f})"
         )
+    e = report["env"]
+    lines.append(
+        f"dm_control environment (lowctrl, one vehicle driven): {e['env_ticks_per_s']:.0f} "
+        f"ticks/s vs the compiled flight {e['flight_ticks_per_s']:.0f} (ratio {e['ratio']:.3f})"
+    )
     lines.append("Scaling        n   per agent-sample [ms]   total [s]")
     for row in report["scaling"]:
         lines.append(

@@ -378,6 +378,20 @@ class Task(_Section):
     formation_scale: Number | None = Field(None, gt=0, description="scale of every slot offset")
 
 
+class Reward(_Section):
+    """The reward of the dm_control environment (uuvsim.envs): a cost per step, negated."""
+
+    formation_error: Number = Field(
+        1.0, ge=0, description="per formation unit a controlled vehicle is off its slot"
+    )
+    collision: Number = Field(
+        100.0, ge=0, description="per controlled vehicle inside the collision distance (3-D)"
+    )
+    effort: Number = Field(
+        0.1, ge=0, description="per unit of squared action change, each entry over its range"
+    )
+
+
 class Metadata(_Section):
     """Who made a run and how it may be used: the log's ACDD attributes (uuvsim.log_metadata)."""
 
@@ -429,6 +443,7 @@ class Scenario(_Section):
     surface: Surface = Surface()
     tasks: list[Task] = []
     current: CurrentConfig | None = None
+    reward: Reward = Reward()
     allow: list[Literal["close_start", "close_slots", "fast_v0"]] = Field(
         [],
         description="checks to waive on purpose: vehicles starting closer than the collision "

@@ -23,7 +23,15 @@ from uuvsim.acoustic import AcousticChannel, AcousticModem, IdealChannel
 from uuvsim.agent.formctrl import ndmpc_problems
 from uuvsim.agent.loc import Localization, aekf_settings
 from uuvsim.agent.lowctrl import KinematicLowLevelController
-from uuvsim.agent.module import Agent, AgentConfig, AgentStatus, DropEvent, FtcEvent, Sensed
+from uuvsim.agent.module import (
+    Agent,
+    AgentConfig,
+    AgentStatus,
+    Decision,
+    DropEvent,
+    FtcEvent,
+    Sensed,
+)
 from uuvsim.agent.pace import FormationPace
 from uuvsim.agent.surface import SurfaceFunction
 from uuvsim.currents import CurrentField
@@ -54,6 +62,17 @@ class Reconfiguration:
     kind: str
     assignment: dict[int, int | None]
     agreed: bool
+
+
+@dataclass
+class SampleDecisions:
+    """Sample ``k`` half done (:meth:`Simulation.decide`): the truth, what was sensed, decided."""
+
+    k: int
+    q: np.ndarray  #: true poses (formation units)
+    depths: np.ndarray  #: true depths [m]
+    readings: list
+    decisions: list[Decision]  #: one per agent, in vehicle order
 
 
 @dataclass
@@ -153,9 +172,12 @@ class Simulation:
     ----------
     scenario : uuvsim.scenario.Scenario
         The validated scenario.
+    problems : tuple, optional
+        The ND-MPC problems of an earlier Simulation of the same ``mpc`` settings
+        (:attr:`problems`), to save building them again; they hold no state.
     """
 
-    def __init__(self, scenario):
+    def __init__(self, scenario, problems: tuple | None = None):
         self.scenario = sc = scenario
         self.units = units = FormationUnits(sc.mission.length_unit, sc.mission.sample_time)
         self.plan = Supervisor(sc).task()
@@ -174,10 +196,13 @@ class Simulation:
         ]
         self.injector = FaultInjector.from_scenario(sc)
         mpc = self.plan.mpc
+        for problem in problems or ():
+            if problem is not None:
+                problem.clear_memory()  # a reused problem solves as a new one would
         config = AgentConfig(
             mpc=mpc,
             lan_delay=sc.lan.delay_samples if sc.lan.kind == "ideal" else 1,
-            problems=ndmpc_problems(mpc),  # built once and shared: a problem holds no state
+            problems=problems or ndmpc_problems(mpc),  # built once and shared: no state
             escape_clear_distance=sc.escape.clear_distance,
             escape_speed=sc.escape.speed,
             wan=self.wan,
@@ -185,6 +210,7 @@ class Simulation:
             tolerance=sc.formation.tolerance,
             pace=self._pace(mpc),
         )
+        self.problems = config.problems
         briefing = self._launch_fixes()
         self.agents = [
             Agent(
@@ -291,72 +317,14 @@ class Simulation:
         on_tick : callable, optional
             Called as ``on_tick(sim, k, t)`` after each LOWCTRL tick (for live rendering).
         """
-        sc = self.scenario
-        samples = sc.mission.samples
-        record = self.record = RunRecord(self.names, samples)  # the hooks read it as it fills
-        reconfigs: list[Reconfiguration] = []
-        drops: list[DropEvent] = []
-        n = len(self.names)
-        fleet_lowctrl = self._lowctrl_fleet()
-        t0 = time.perf_counter()
+        self.start()
         interrupted = None
         stop = _InterruptFlag()
         try:
-            for k in range(samples):
-                self.injector.apply(k, self.agents, self.lan, self.plant)
-                q = self._truth(k)
-                depths = self.plant.depths()
-                self.lan.positions = self.units.pose_to_si(q)[:, :2]
-                outputs, readings = [], []
-                for agent in self.agents:
-                    agent.receive(self.lan.deliver(k, agent.index))
-                # everyone is sensed, dropped vehicles too: waiting to be collected, they are
-                # still there to be avoided
-                present = list(range(n))
-                track = self.plant.water_track()  # the movement of k-1 -> k, NaN at k = 0
-                self.plant.reset_water_track()
-                heard = self.lan.transmitting()
-                for agent in self.agents:
-                    i = agent.index - 1
-                    readings.append(
-                        self.sensors[i].read(
-                            i, q, depths, agent.range_target(), track[i], heard=heard
-                        )
-                    )
-                    sensed = Sensed(readings[-1])
-                    if self.perfect is not None:
-                        sensed.pose = q[i].copy()
-                        sensed.relative = self.perfect.relative(i, q, present)
-                    out = agent.step(k, sensed)
-                    if not np.all(np.isfinite(out.applied)):
-                        raise SimulationError(
-                            f"{sc.source}: sample {k}: {self.names[i]} computed a non-finite "
-                            f"control {out.applied}; run stopped"
-                        )
-                    outputs.append(out)
-                    self.lan.send(k, agent.index, out.messages)
-                self._agree(k, outputs, reconfigs, drops)
-                self._mirror_mission_updates(k)
-                err, lead = self.formation_errors(k, q)
-                record.add(
-                    k,
-                    q,
-                    [o.applied for o in outputs],
-                    [o.setpoint for o in outputs],
-                    [slot_of(self.assignment, i + 1) or 0 for i in range(n)],
-                    lead,
-                    err,
-                    [int(a.status) for a in self.agents],
-                    self._injected(k),
-                    depths,
-                    *self._localization_record(q, lead),
-                )
-                record.add_readings(k, readings)
-                self._journal(k)
-                v0 = self.flown_v0
-                record.v0[k], record.v0_delay[k] = v0.pose(k), v0.delay(k)
-                self._fly_sample(k, fleet_lowctrl, on_tick)
-                self.lan.end_sample(k)
+            for k in range(self.scenario.mission.samples):
+                self.conclude(self.decide(k))
+                self.fly_sample(k, on_tick)
+                self.end_sample(k)
                 if progress is not None:
                     progress(k)
                 if stop.requested:
@@ -368,24 +336,125 @@ class Simulation:
             raise
         finally:
             stop.restore()
-            self._result = RunResult(
-                sc,
-                self.plan,
-                record,
-                reconfigs,
-                drops,
-                self.injector,
-                self.agents,
-                self.lan,
-                self.units,
-                time.perf_counter() - t0,
-                interrupted,
-                self.wan,
-            )
+            self.finish(interrupted)
         return self._result
 
-    def _fly_sample(self, k: int, fleet_lowctrl, on_tick) -> None:
+    # -- the mission one step at a time (run() above; uuvsim.envs steps it from outside) ------
+    def start(self) -> None:
+        """Open the run's record: sample 0 is next."""
+        self.record = RunRecord(self.names, self.scenario.mission.samples)  # hooks read it
+        self._reconfigs: list[Reconfiguration] = []
+        self._drops: list[DropEvent] = []
+        self._lowctrl_fleet()
+        self._t0 = time.perf_counter()
+
+    def decide(self, k: int) -> SampleDecisions:
+        """The first half of sample ``k``: faults, LANCOM, the sensors, and every agent's decision.
+
+        Each agent has run its functions up to the setpoint it will hand LOWCTRL
+        (:meth:`uuvsim.agent.module.Agent.decide`); :meth:`conclude` carries them out.
+        """
+        n = len(self.names)
+        self.injector.apply(k, self.agents, self.lan, self.plant)
+        q = self._truth(k)
+        depths = self.plant.depths()
+        self.lan.positions = self.units.pose_to_si(q)[:, :2]
+        for agent in self.agents:
+            agent.receive(self.lan.deliver(k, agent.index))
+        # everyone is sensed, dropped vehicles too: waiting to be collected, they are still
+        # there to be avoided
+        present = list(range(n))
+        track = self.plant.water_track()  # the movement of k-1 -> k, NaN at k = 0
+        self.plant.reset_water_track()
+        heard = self.lan.transmitting()
+        readings, decisions = [], []
+        for agent in self.agents:
+            i = agent.index - 1
+            readings.append(
+                self.sensors[i].read(i, q, depths, agent.range_target(), track[i], heard=heard)
+            )
+            sensed = Sensed(readings[-1])
+            if self.perfect is not None:
+                sensed.pose = q[i].copy()
+                sensed.relative = self.perfect.relative(i, q, present)
+            decisions.append(agent.decide(k, sensed))
+        return SampleDecisions(k, q, depths, readings, decisions)
+
+    def conclude(self, sample: SampleDecisions) -> None:
+        """The second half of sample ``k``: the agents act, LANCOM sends, FTC agrees, log."""
+        sc, k, q, n = self.scenario, sample.k, sample.q, len(self.names)
+        outputs = []
+        for agent, decision in zip(self.agents, sample.decisions, strict=True):
+            out = agent.act(decision)
+            if not np.all(np.isfinite(out.applied)):
+                raise SimulationError(
+                    f"{sc.source}: sample {k}: {self.names[agent.index - 1]} computed a non-finite "
+                    f"control {out.applied}; run stopped"
+                )
+            outputs.append(out)
+            self.lan.send(k, agent.index, out.messages)
+        self._agree(k, outputs, self._reconfigs, self._drops)
+        self._mirror_mission_updates(k)
+        err, lead = self.formation_errors(k, q)
+        self.record.add(
+            k,
+            q,
+            [o.applied for o in outputs],
+            [o.setpoint for o in outputs],
+            [slot_of(self.assignment, i + 1) or 0 for i in range(n)],
+            lead,
+            err,
+            [int(a.status) for a in self.agents],
+            self._injected(k),
+            sample.depths,
+            *self._localization_record(q, lead),
+        )
+        self.record.add_readings(k, sample.readings)
+        self._journal(k)
+        v0 = self.flown_v0
+        self.record.v0[k], self.record.v0_delay[k] = v0.pose(k), v0.delay(k)
+
+    def lowctrl_commands(self) -> np.ndarray:
+        """Every vehicle's LOWCTRL command for the coming tick, shape (n, plant commands)."""
+        fleet = self._lowctrl_fleet()
+        if fleet is not None:
+            return fleet.tick(self.lowctrl_dt)
+        return np.array([a.lowctrl.tick(self.lowctrl_dt) for a in self.agents], float)
+
+    def advance_tick(self, commands: np.ndarray) -> None:
+        """Hold ``commands`` (one row per vehicle) and advance the plant by one LOWCTRL tick."""
+        if self.fleet_lowctrl is not None:
+            self.plant.set_commands(commands)
+        else:
+            for i, command in enumerate(commands):
+                self.plant.set_command(i, command)
+        self.plant.advance(self.lowctrl_dt)
+
+    def end_sample(self, k: int) -> None:
+        """Close sample ``k`` once its ticks have flown (LANCOM's end of sample)."""
+        self.lan.end_sample(k)
+
+    def finish(self, interrupted: str | None = None) -> RunResult:
+        """What the run produced so far (:attr:`partial_result`), with why it stopped early."""
+        self._result = RunResult(
+            self.scenario,
+            self.plan,
+            self.record,
+            self._reconfigs,
+            self._drops,
+            self.injector,
+            self.agents,
+            self.lan,
+            self.units,
+            time.perf_counter() - self._t0,
+            interrupted,
+            self.wan,
+        )
+        return self._result
+
+    def fly_sample(self, k: int, on_tick=None) -> None:
         """The LOWCTRL ticks of sample ``k`` and the plant's physics between them."""
+        fleet_lowctrl = self._lowctrl_fleet()
         try:
             # in one compiled call where the plant can fly them so (the same flight); a live
             # view needs every tick in Python
@@ -395,13 +464,7 @@ class Simulation:
                 and fleet_lowctrl.fly(self.ticks, self.lowctrl_dt)
             )
             for _ in range(0 if flown else self.ticks):
-                if fleet_lowctrl is not None:
-                    self.plant.set_commands(fleet_lowctrl.tick(self.lowctrl_dt))
-                else:
-                    for agent in self.agents:
-                        command = agent.lowctrl.tick(self.lowctrl_dt)
-                        self.plant.set_command(agent.index - 1, command)
-                self.plant.advance(self.lowctrl_dt)
+                self.advance_tick(self.lowctrl_commands())
                 if on_tick is not None:
                     on_tick(self, k, self.plant.time)
         except ValueError as err:  # the plant refused a LOWCTRL command that is not finite

@@ -10,7 +10,7 @@ its own sensors and its messages.
 from __future__ import annotations
 
 import copy
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from enum import IntEnum
 
 import numpy as np
@@ -103,6 +103,49 @@ class AgentOutput:
     messages: list[Message]
     events: list[FtcEvent | DropEvent]
     navigation: np.ndarray | None = None  #: the fleet's poses as this agent sees them
+
+
+@dataclass
+class Decision:
+    """What an agent decided in sample ``k`` before LOWCTRL takes it on (:meth:`Agent.decide`).
+
+    ``setpoint`` is FORMCTRL's or ESCAPE's control (normalised; zeros for a vehicle in fault or
+    dropped) and ``plan`` the predicted controls it broadcasts; ``advice`` keeps FORMCTRL's own
+    control when the setpoint has been replaced from outside.
+    """
+
+    k: int
+    sensed: Sensed
+    nav: tuple
+    events: list
+    messages: list[Message]
+    depth_target: float
+    recoverable: bool
+    setpoint: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    plan: np.ndarray | None = None
+    advice: np.ndarray | None = None
+    emergency: bool = False
+    escape_clear: bool = False
+
+    @property
+    def under_formation_control(self) -> bool:
+        """Whether FORMCTRL decided the setpoint (the vehicle is neither in fault nor escaping)."""
+        return self.advice is not None
+
+    def steer(self, setpoint: np.ndarray) -> None:
+        """Replace FORMCTRL's setpoint by ``setpoint`` (normalised), held over the horizon.
+
+        The broadcast plan becomes ``setpoint`` held for p samples, what the neighbours can
+        expect of a controller whose plan is unknown; a setpoint equal to FORMCTRL's own keeps
+        FORMCTRL's plan, so that FORMCTRL as the outside controller is the agent itself.
+        """
+        if not self.under_formation_control:
+            raise ValueError("only a vehicle under formation control can be steered")
+        setpoint = np.asarray(setpoint, float)
+        if np.array_equal(setpoint, self.advice):
+            return
+        self.setpoint = setpoint.copy()
+        self.plan = np.tile(self.setpoint, (len(self.plan), 1))
 
 
 def broadcast_plan(plan: np.ndarray, applied: np.ndarray, depth_target: float) -> np.ndarray:
@@ -217,7 +260,15 @@ class Agent:
 
     # -- one sample ---------------------------------------------------------------------------
     def step(self, k: int, sensed: Sensed) -> AgentOutput:
-        """Run the agent's functions for sample ``k``."""
+        """Run the agent's functions for sample ``k``: :meth:`decide`, then :meth:`act`."""
+        return self.act(self.decide(k, sensed))
+
+    def decide(self, k: int, sensed: Sensed) -> Decision:
+        """Steps (1)-(5) of sample ``k``: everything up to the setpoint LOWCTRL is to take on.
+
+        An outside controller (:mod:`uuvsim.envs`) may replace the setpoint of a vehicle under
+        formation control (:meth:`Decision.steer`) before :meth:`act` carries it out.
+        """
         events: list[FtcEvent | DropEvent] = self._drops(k)
         healthy, recoverable = self.lowctrl.health()
         in_vehicle_fault = self.vfault.update(k, healthy, recoverable)
@@ -227,28 +278,32 @@ class Agent:
         messages: list[Message] = []
         nav = self._localize(k, sensed, messages)
         depth_target = self._surface(k, sensed.readings, messages)
-
-        emergency = False
+        decision = Decision(k, sensed, nav, events, messages, depth_target, recoverable)
         if self.index in self.dropped:
             self.status = AgentStatus.DROPPED
-            setpoint = np.zeros(3)
-            depth_target = 0.0  # it waits at the surface to be collected
+            decision.depth_target = 0.0  # it waits at the surface to be collected
         elif self._escaping():
             self.status = AgentStatus.ESCAPING
-            emergency = True
-            setpoint, escape_clear = self.escape.step(
+            decision.emergency = True
+            decision.setpoint, decision.escape_clear = self.escape.step(
                 self._neighbours_xy(nav), self.formctrl.u_last, self._neighbours_ahead(k, nav)
             )
         elif in_vehicle_fault:
             self.status = AgentStatus.VEHICLE_FAULT
             self.formctrl.forget_plan()
-            setpoint = np.zeros(3)
         else:
             self.status = (
                 AgentStatus.COMMUNICATION_FAULT if not self.modem_ok else AgentStatus.NORMAL
             )
-            setpoint, plan = self._formctrl(k, nav)
-        applied = self.lowctrl.set_setpoint(setpoint, depth_target, emergency)
+            decision.setpoint, decision.plan = self._formctrl(k, nav)
+            decision.advice = decision.setpoint
+        return decision
+
+    def act(self, decision: Decision) -> AgentOutput:
+        """Step (6): hand the decided setpoint and depth to LOWCTRL and say what was done."""
+        k, nav, messages = decision.k, decision.nav, decision.messages
+        setpoint, plan = decision.setpoint, decision.plan
+        applied = self.lowctrl.set_setpoint(setpoint, decision.depth_target, decision.emergency)
         self.formctrl.note_applied(applied)
         if self.giveway is not None:
             flying = self.status in (AgentStatus.NORMAL, AgentStatus.COMMUNICATION_FAULT)
@@ -256,19 +311,21 @@ class Agent:
         if self.status == AgentStatus.VEHICLE_FAULT:
             # where it is and the movement it makes (stopped, or a glider gliding on)
             pose, move = tuple(float(x) for x in nav[0]), tuple(float(x) for x in applied)
+            recoverable = decision.recoverable
             messages.append(FaultFlag(self.index, k, self.vfault.since, recoverable, pose, move))
         if self.status in (AgentStatus.NORMAL, AgentStatus.COMMUNICATION_FAULT):
-            plan = broadcast_plan(plan, applied, depth_target)
+            plan = broadcast_plan(plan, applied, decision.depth_target)
             messages.append(self._prediction(k, plan))
         if self.status == AgentStatus.ESCAPING:
             # the move it really makes (a glider's emergency ascent does not steer), sent after
             # LOWCTRL has said what that is
             move = tuple(float(x) for x in applied)
-            messages.append(EscapeStatus(self.index, k, escape_clear, move))
+            messages.append(EscapeStatus(self.index, k, decision.escape_clear, move))
         if self.loc is not None:
-            messages.append(self.loc.measurement(k, self.index, sensed.readings, applied))
+            messages.append(self.loc.measurement(k, self.index, decision.sensed.readings, applied))
         fleet = nav[2] if nav[2] is not None else None
-        return AgentOutput(setpoint, applied, depth_target, messages, events, fleet)
+        depth = decision.depth_target
+        return AgentOutput(setpoint, applied, depth, messages, decision.events, fleet)
 
     def _prediction(self, k: int, plan: np.ndarray) -> Prediction:
         heard = self.knowledge.heard_vector()

@@ -1,10 +1,13 @@
-"""``uuvsim bench``: ND-MPC, paper scenario, MuJoCo and scaling figures of this machine."""
+"""``uuvsim bench``: ND-MPC, paper scenario, MuJoCo, scaling and environment figures."""
 
 from __future__ import annotations
 
 import json
 
-HELP = "measure the ND-MPC solver, the paper scenario, the MuJoCo fleet and fleet scaling"
+HELP = (
+    "measure the ND-MPC solver, the paper scenario, the MuJoCo fleet, fleet scaling and the "
+    "dm_control environment"
+)
 
 
 def add_arguments(parser) -> None:
@@ -45,6 +48,7 @@ def run(args) -> int:
         scaling_samples=args.scaling_samples,
         scaling_runs=args.runs,
         mujoco_runs=args.runs,
+        env_runs=args.runs,
     )
     report = run_bench(config)
     print(json.dumps(report, indent=1) if args.json else format_table(report))

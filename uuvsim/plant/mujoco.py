@@ -486,6 +486,16 @@ class MujocoPlant(Plant):
             frozen=tuple(bool(f) for f in self._frozen[i]),
         )
 
+    def actuator_positions(self, i: int) -> np.ndarray:
+        """Where vehicle ``i``'s actuators are now: rudder [rad], battery [m], pump [cc]."""
+        return np.array(
+            [
+                self.data.qpos[self._rudder_q[i]],
+                self.data.qpos[self._battery_q[i]],
+                self._setpoint[i, 2],
+            ]
+        )
+
     def flight_data(self, i: int, out: np.ndarray | None = None) -> np.ndarray:
         """What LOWCTRL flies on, of vehicle ``i``, as one array (fast; called every tick).
 
