@@ -113,6 +113,17 @@ def test_reset_restores_the_episode_exactly_and_a_reused_solver_changes_nothing(
             np.testing.assert_array_equal(a[key], b[key], key)
 
 
+def test_readings_are_the_vehicle_s_own_sensors_gps_only_at_the_surface():
+    env = envs.make("paper_sect5_loc", vehicles=["V1"], overrides=["mission.samples=50"])
+    _, observations, _ = rollout(env, advice)
+    env.close()
+    valid = np.array([o["V1/readings_valid"] for o in observations])
+    values = np.array([o["V1/readings"] for o in observations])
+    assert valid[:, 0].all()  # the compass never drops out in this scenario
+    assert 0 < valid[:, 2].sum() < len(valid) // 4  # a fix only while surfaced (k = 40, 41)
+    assert np.all(values[valid == 0] == 0.0)
+
+
 def test_the_seed_decides_the_episode():
     def pose_track(seed):
         env = envs.make("paper_sect5_loc", vehicles=["V2"], seed=seed, overrides=SHORT)

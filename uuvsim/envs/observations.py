@@ -24,6 +24,8 @@ FIELDS = {
     "sample": "formation sample k now",
     "pose": "own pose (x, y [formation units], heading [rad]): agent's navigation or truth",
     "depth_m": "own depth [m]: the pressure sensor's reading or truth",
+    "readings": "own sensors: heading [rad], range to leader [units], GPS x, y [units]",
+    "readings_valid": "1 where 'readings' has a value (no dropout, GPS at the surface), else 0",
     "others": "each vehicle's configuration in this one's frame (n, 3) [units, units, rad]",
     "others_known": "1 where 'others' is known (own row 0)",
     "leader_displacement": "the own leader's configuration d as FORMCTRL sees it [units, rad]",
@@ -73,10 +75,13 @@ def formctrl_observation(mission, vehicle: int, truth: bool, actions) -> dict[st
             d = displacement(v0.pose(min(mission.k, mission.samples - 1)), pose)
         elif leader in relative:
             d = relative[leader]
+    readings, valid = _readings(decision.sensed.readings)
     return {
         "sample": np.int64(mission.k),
         "pose": np.array(pose, float),
         "depth_m": np.float64(depth),
+        "readings": readings,
+        "readings_valid": valid,
         "others": others,
         "others_known": known,
         "leader_displacement": np.array(d, float),
@@ -130,6 +135,14 @@ def observation_spec(observation: dict[str, np.ndarray]) -> OrderedDict:
         doc = FIELDS.get(field) or f"MuJoCo's reading of MJCF sensor {field[len(SENSOR_PREFIX):]}"
         out[key] = specs.Array(np.shape(value), np.asarray(value).dtype, name=f"{key}: {doc}")
     return out
+
+
+def _readings(r) -> tuple[np.ndarray, np.ndarray]:
+    """A vehicle's own readings as values and validity flags (no NaN: 0 where none)."""
+    gps = (np.nan, np.nan) if r.gps is None else r.gps
+    values = np.array([r.heading, r.range, *gps], float)
+    valid = np.isfinite(values)
+    return np.where(valid, values, 0.0), valid.astype(float)
 
 
 def _faults_known(agent, n: int) -> np.ndarray:
