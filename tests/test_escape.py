@@ -39,3 +39,20 @@ def test_with_no_safe_speed_escape_keeps_the_most_room():
     held, _ = escape.step(AROUND, CRUISING, predicted=ahead)
     # the most room: 0.18 at the slowest speed, against 0.17 at full speed
     assert np.isclose(held[0], CRUISING[0] - SETTINGS.dv_max)
+
+
+def test_the_others_plan_round_an_escaping_vehicle_s_escape_not_its_stale_stop_flag():
+    from uuvsim.agent.knowledge import FleetKnowledge
+    from uuvsim.messages import EscapeStatus, FaultFlag
+
+    knowledge = FleetKnowledge(n_vehicles=3, horizon=5)
+    # V2 stopped in fault at k = 10 and said so; from k = 15 it escapes at 0.5 per sample
+    knowledge.absorb([FaultFlag(2, 14, 10, False, (1.0, 0.0, 0.0), (0.0, 0.0, 0.0))])
+    assert np.array_equal(knowledge.last_control(2, 15)[0], np.zeros(3))
+    knowledge.absorb([EscapeStatus(2, 15, False, (0.5, 0.0, 0.2))])
+    move, age = knowledge.last_control(2, 16)
+    np.testing.assert_array_equal(move, [0.5, 0.0, 0.2])  # not the flag's standstill
+    assert age == 1
+    # a newer fault flag (a vehicle that stops escaping would flag again) wins again
+    knowledge.absorb([FaultFlag(2, 17, 10, False, (2.0, 0.0, 0.0), (0.0, 0.0, 0.0))])
+    np.testing.assert_array_equal(knowledge.last_control(2, 18)[0], np.zeros(3))

@@ -139,16 +139,19 @@ class FleetKnowledge:
     def last_control(self, vehicle: int, k: int) -> tuple[np.ndarray | None, int]:
         """The last control ``vehicle`` is known to have applied, and how many samples ago.
 
-        From its fault flag (age 0: a vehicle in fault goes on making the movement it reports,
-        as it has no control left), its escape status or its broadcast plan (whose first
-        control is the one it applied); None if nothing was heard.
+        From its escape status or its fault flag, whichever is newer (an escaping vehicle is
+        in vehicle fault too, and its last flag, from before the escape, says it stood still;
+        age 0 for a flag: a vehicle in fault goes on making the movement it reports, as it has
+        no control left), or its broadcast plan (whose first control is the one it applied);
+        None if nothing was heard.
         """
         fault = self.vehicle_faults.get(vehicle)
-        if fault is not None and fault.move is not None:
-            return np.array(fault.move, dtype=float), 0
         escape = self.escaping.get(vehicle)
-        if escape is not None and escape.move is not None:
+        flagged = fault is not None and fault.move is not None
+        if escape is not None and escape.move is not None and (not flagged or escape.k >= fault.k):
             return np.array(escape.move, dtype=float), k - escape.k
+        if flagged:
+            return np.array(fault.move, dtype=float), 0
         msg = self.plans.get(vehicle)
         if msg is None or fault is not None:
             return None, 0
