@@ -79,7 +79,12 @@ def test_the_paper_agents_as_the_policy_fly_the_mujoco_mission_to_the_bit():
     reference = Simulation(load_scenario(scenario_path("paper_sect5_mujoco"))).run()
     assert len(rewards) == 121 and last.discount == 1.0  # truncated at the mission's end
     assert_same_run(env.physics.mission.sim.record, reference.record)
+    # the last observation is what the agents see at the end, one step on from the last sample
+    assert last.observation["V1/sample"] == 121 == env.physics.mission.pending.k
+    assert env.control_timestep() == reference.units.sample_s
     env.close()
+    with pytest.raises(RuntimeError, match="closed"):  # its solvers may be another's by now
+        env.step({})
 
 
 def test_lowctrl_advice_as_the_policy_flies_the_compiled_flight_to_the_bit():
@@ -87,6 +92,7 @@ def test_lowctrl_advice_as_the_policy_flies_the_compiled_flight_to_the_bit():
     env = envs.make("paper_sect5_mujoco", control="lowctrl", overrides=over)
     rewards, _, _ = rollout(env, advice)
     assert len(rewards) == 3 * env.physics.mission.sim.ticks
+    assert env.control_timestep() == env.physics.mission.sim.lowctrl_dt == 0.5
     reference = Simulation(load_scenario(scenario_path("paper_sect5_mujoco"), over)).run()
     assert_same_run(env.physics.mission.sim.record, reference.record)
     plant = reference.agents[0].lowctrl.plant
@@ -226,6 +232,12 @@ def test_gymnasium_adapter_passes_the_checker():
 
     env = envs.gymnasium_env("paper_sect5", vehicle="V3", overrides=["mission.samples=6"])
     check_env(env, skip_render_check=True)
+    env.reset(seed=2)
+    for _ in range(6):
+        *_, terminated, truncated, _ = env.step(env.action_space.sample())
+    assert truncated and not terminated
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(env.action_space.sample())
     env.close()
 
 

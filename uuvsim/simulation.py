@@ -174,7 +174,8 @@ class Simulation:
         The validated scenario.
     problems : tuple, optional
         The ND-MPC problems of an earlier Simulation of the same ``mpc`` settings
-        (:attr:`problems`), to save building them again; they hold no state.
+        (:attr:`problems`), to save building them again; each is cleared of what its earlier
+        solves left (qpOASES' hot start), so the run is the one new problems would give.
     """
 
     def __init__(self, scenario, problems: tuple | None = None):
@@ -202,7 +203,7 @@ class Simulation:
         config = AgentConfig(
             mpc=mpc,
             lan_delay=sc.lan.delay_samples if sc.lan.kind == "ideal" else 1,
-            problems=problems or ndmpc_problems(mpc),  # built once and shared: no state
+            problems=problems or ndmpc_problems(mpc),  # built once, shared by the agents
             escape_clear_distance=sc.escape.clear_distance,
             escape_speed=sc.escape.speed,
             wan=self.wan,

@@ -52,7 +52,10 @@ class FormctrlStats:
 
 
 def ndmpc_problems(settings: NdmpcSettings) -> tuple:
-    """The ND-MPC problems FORMCTRL solves, built once and shared by a fleet (they hold no state).
+    """The ND-MPC problems FORMCTRL solves, built once and shared by a fleet.
+
+    A problem keeps no agent's data, only its solver's hot start (qpOASES starts each QP from
+    the last working set), so every agent may use it; see ``NdmpcProblem.clear_memory``.
 
     Returns
     -------

@@ -40,13 +40,14 @@ class FormctrlActions:
     def __init__(self, names: list[str], settings, length_m: float, sample_s: float):
         self.names = list(names)
         self._scale = np.array([length_m / sample_s, 1.0 / sample_s])
-        self.low = self.to_si(settings.lower)
-        self.high = self.to_si(settings.upper)
+        #: bounds per controlled vehicle (rows in ``names`` order), the same for every one
+        self.low = np.tile(self.to_si(settings.lower), (len(self.names), 1))
+        self.high = np.tile(self.to_si(settings.upper), (len(self.names), 1))
 
     @property
     def idle(self) -> np.ndarray:
         """The in-bounds action nearest to standing still: the advice of a vehicle not steered."""
-        return np.clip(np.zeros(2), self.low, self.high)
+        return np.clip(np.zeros(2), self.low[0], self.high[0])
 
     def advice(self, decision) -> np.ndarray:
         """FORMCTRL's own control in a :class:`~uuvsim.agent.module.Decision`, as an action."""
@@ -65,9 +66,9 @@ class FormctrlActions:
         """One bounded array per controlled vehicle."""
         return {
             name: specs.BoundedArray(
-                (2,), np.float64, self.low, self.high, name=f"{name} [surge m/s, yaw rate rad/s]"
+                (2,), np.float64, lo, hi, name=f"{name} [surge m/s, yaw rate rad/s]"
             )
-            for name in self.names
+            for name, lo, hi in zip(self.names, self.low, self.high, strict=True)
         }
 
 
@@ -111,8 +112,8 @@ def checked(actions, action_space, advice: dict[str, np.ndarray] | None = None) 
     action_space : FormctrlActions or LowctrlActions
         Their specs.
     advice : dict, optional
-        Vehicle name -> the paper's own action this step, accepted even where rounding puts it
-        a hair outside the bounds.
+        Vehicle name -> the paper's own action this step: an entry equal to the advice's is
+        accepted even where it lies a hair outside the bounds (FORMCTRL's soft constraints).
     """
     if not hasattr(actions, "keys"):
         raise ActionError(
@@ -138,11 +139,11 @@ def checked(actions, action_space, advice: dict[str, np.ndarray] | None = None) 
                 f"{name}: action must have shape ({len(fields)},) [{', '.join(fields)}], "
                 f"got shape {a.shape}"
             )
-        low, high = _row(action_space.low, row), _row(action_space.high, row)
-        if advice is not None and np.array_equal(a, advice[name]):
-            out[name] = a
-            continue
+        low, high = action_space.low[row], action_space.high[row]
+        advised = np.zeros(len(fields), bool) if advice is None else a == advice[name]
         for j, field in enumerate(fields):
+            if advised[j]:
+                continue
             if not np.isfinite(a[j]):
                 raise ActionError(f"{name}: action {field} is {a[j]}; expected a finite number")
             if not low[j] <= a[j] <= high[j]:
@@ -151,7 +152,3 @@ def checked(actions, action_space, advice: dict[str, np.ndarray] | None = None) 
                 )
         out[name] = a
     return out
-
-
-def _row(bounds: np.ndarray, row: int) -> np.ndarray:
-    return bounds if bounds.ndim == 1 else bounds[row]

@@ -27,28 +27,52 @@ def _box(spec, gym_spaces):
     return gym_spaces.Box(info.min, info.max, spec.shape, dtype)
 
 
-class _Episodes:
-    """The dm_env environment, rebuilt when a reset asks for another seed."""
+class Episodes:
+    """The dm_env environment behind an adapter, rebuilt when a reset asks for another seed.
 
-    def __init__(self, scenario, control, vehicles, observe, seed, overrides):
+    With ``one=True`` ``vehicles`` is one name (default the scenario's first vehicle).
+    """
+
+    def __init__(self, scenario, control, vehicles, observe, seed, overrides, one=False):
+        if one:
+            vehicles = [vehicles] if vehicles is not None else None
         self._args = dict(
             scenario=scenario, control=control, vehicles=vehicles, observe=observe,
             overrides=overrides,
         )  # fmt: skip
         self.seed = seed
         self.env = make(seed=seed, **self._args)
+        self.names = list(self.env.action_spec())
+        if one:
+            self.env.close()  # the one vehicle: the scenario's first unless named
+            self._args["vehicles"] = self.names[:1]
+            self.env = make(seed=seed, **self._args)
+            self.names = self.names[:1]
+        self.done = True  # until the first reset
 
     def reset(self, seed: int | None):
+        """The first step of the episode of ``seed`` (None: the last seed again)."""
         if seed is not None and seed != self.seed:
             self.env.close()
             self.seed = seed
             self.env = make(seed=seed, **self._args)
+        self.done = False
         return self.env.reset()
 
+    def step(self, actions: dict):
+        """One step; the episode's end is remembered, so that the next step asks for a reset."""
+        if self.done:
+            raise RuntimeError("the episode has ended (or not begun): call reset()")
+        step = self.env.step(actions)
+        self.done = step.last()
+        return step
+
     def fields(self, name: str, observation) -> dict[str, np.ndarray]:
+        """Vehicle ``name``'s entries of a dm_env observation, keyed by field, as arrays."""
         return {key: np.asarray(value) for key, value in _own(name, observation).items()}
 
     def spaces(self, name: str, gym_spaces):
+        """Vehicle ``name``'s observation (Dict of Box) and action (Box) spaces."""
         env = self.env
         specs = _own(name, env.observation_spec())
         observation = gym_spaces.Dict({key: _box(s, gym_spaces) for key, s in specs.items()})
@@ -68,45 +92,11 @@ def gymnasium_env(
     """One controlled vehicle as a :class:`gymnasium.Env` (Box action, Dict of Box observations).
 
     Parameters are those of :func:`uuvsim.envs.make`; ``vehicle`` is the controlled one (default
-    the scenario's first).
+    the scenario's first). Returns a :class:`uuvsim.envs.gym_adapter.FleetGymEnv`.
     """
-    import gymnasium
+    from uuvsim.envs.gym_adapter import FleetGymEnv
 
-    from uuvsim.scenario import Scenario, load_scenario, scenario_path
-
-    if vehicle is None:
-        sc = scenario if isinstance(scenario, Scenario) else load_scenario(
-            scenario_path(scenario), list(overrides)
-        )  # fmt: skip
-        vehicle = sc.vehicle_names[0]
-
-    class FleetGymEnv(gymnasium.Env):
-        """``vehicle`` of the fleet, the paper's agents flying the others."""
-
-        metadata = {"render_modes": []}
-
-        def __init__(self):
-            self.episodes = _Episodes(scenario, control, [vehicle], observe, seed, overrides)
-            self.observation_space, self.action_space = self.episodes.spaces(
-                vehicle, gymnasium.spaces
-            )
-
-        def reset(self, *, seed=None, options=None):
-            super().reset(seed=seed)
-            step = self.episodes.reset(seed)
-            return self.episodes.fields(vehicle, step.observation), {}
-
-        def step(self, action):
-            step = self.episodes.env.step({vehicle: action})
-            terminated = step.last() and step.discount == 0.0
-            truncated = step.last() and not terminated
-            observation = self.episodes.fields(vehicle, step.observation)
-            return observation, float(step.reward or 0.0), terminated, truncated, {}
-
-        def close(self):
-            self.episodes.env.close()
-
-    return FleetGymEnv()
+    return FleetGymEnv(Episodes(scenario, control, vehicle, observe, seed, overrides, one=True))
 
 
 def pettingzoo_env(
@@ -116,56 +106,9 @@ def pettingzoo_env(
     """The controlled vehicles as a PettingZoo :class:`~pettingzoo.ParallelEnv`, one agent each.
 
     Parameters are those of :func:`uuvsim.envs.make`. Each agent's reward is its own
-    (:meth:`uuvsim.envs.task.FleetTask.rewards`); all end together.
+    (:meth:`uuvsim.envs.task.FleetTask.rewards`); all end together. Returns a
+    :class:`uuvsim.envs.zoo_adapter.FleetParallelEnv`.
     """
-    import gymnasium
-    from pettingzoo import ParallelEnv
+    from uuvsim.envs.zoo_adapter import FleetParallelEnv
 
-    class FleetParallelEnv(ParallelEnv):
-        """The controlled vehicles of the fleet, the paper's agents flying the others."""
-
-        metadata = {"name": "uuvsim_fleet_v0", "render_modes": []}
-
-        def __init__(self):
-            self.episodes = _Episodes(scenario, control, vehicles, observe, seed, overrides)
-            self.possible_agents = list(self.episodes.env.action_spec())
-            self.agents = []
-            self._spaces = {
-                name: self.episodes.spaces(name, gymnasium.spaces) for name in self.possible_agents
-            }
-
-        def observation_space(self, agent):
-            return self._spaces[agent][0]
-
-        def action_space(self, agent):
-            return self._spaces[agent][1]
-
-        def reset(self, seed=None, options=None):
-            step = self.episodes.reset(seed)
-            self.agents = list(self.possible_agents)
-            return self._observations(step), {a: {} for a in self.agents}
-
-        def step(self, actions):
-            step = self.episodes.env.step({a: actions[a] for a in self.possible_agents})
-            rewards = self.episodes.env.task.rewards()
-            terminated = step.last() and step.discount == 0.0
-            truncated = step.last() and not terminated
-            agents = self.agents
-            out = (
-                self._observations(step),
-                {a: float(rewards[a]) for a in agents},
-                {a: terminated for a in agents},
-                {a: truncated for a in agents},
-                {a: {} for a in agents},
-            )
-            if step.last():
-                self.agents = []
-            return out
-
-        def _observations(self, step):
-            return {a: self.episodes.fields(a, step.observation) for a in self.possible_agents}
-
-        def close(self):
-            self.episodes.env.close()
-
-    return FleetParallelEnv()
+    return FleetParallelEnv(Episodes(scenario, control, vehicles, observe, seed, overrides))

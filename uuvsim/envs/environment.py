@@ -89,6 +89,10 @@ class FleetEnvironment(rl_control.Environment):
     def __init__(self, physics, task):
         super().__init__(physics, task, n_sub_steps=1)
 
+    def control_timestep(self) -> float:
+        """Simulated seconds per step: a formation sample, or a LOWCTRL tick."""
+        return self.physics.mission.step_s
+
     def close(self) -> None:
         """End the environment; its ND-MPC problems go to the next one made."""
         self.physics.mission.close()

@@ -46,10 +46,18 @@ class SteppedMission:
         self._settings = NdmpcSettings.from_scenario(scenario.mpc)
         idle = _IDLE_PROBLEMS.get(self._settings)
         self._problems = idle.pop() if idle else None  # kept across resets
+        self.closed = False
+        self._fresh = False
         self.reset()
+        self._fresh = True  # the first reset (dm_control's, before any step) need not rebuild
 
     def reset(self) -> None:
         """Start the mission again from the scenario's initial state (a new Simulation)."""
+        if self.closed:
+            raise RuntimeError("the environment is closed")
+        if self._fresh:
+            self._fresh = False
+            return
         self.sim = Simulation(self.scenario, problems=self._problems)
         self._problems = self.sim.problems
         self.sim.start()
@@ -61,10 +69,14 @@ class SteppedMission:
         self._open_sample()
 
     def close(self) -> None:
-        """Leave the ND-MPC problems for the next mission of the same settings to take."""
+        """End the mission; its ND-MPC problems go to the next mission of the same settings.
+
+        A closed mission can be neither stepped nor reset: its problems may be in use by then.
+        """
         if self._problems is not None:
             _IDLE_PROBLEMS.setdefault(self._settings, []).append(self._problems)
             self._problems = None
+        self.closed = self.finished = True
 
     @property
     def samples(self) -> int:
@@ -92,8 +104,11 @@ class SteppedMission:
             formation control: in fault, escaping or dropped); at ``"lowctrl"`` an actuator
             command in the plant's units. Vehicles left out keep the paper's decision.
         """
+        if self.closed:
+            raise RuntimeError("the environment is closed")
         if self.finished:
             raise RuntimeError("the mission has ended; reset it")
+        self._fresh = False
         sim = self.sim
         if self.level == "formctrl":
             for i, setpoint in replaced.items():
@@ -129,3 +144,8 @@ class SteppedMission:
         else:
             self.finished = True
             self.sim.finish()
+            # what the agents see at the mission's end, for the last observation (nothing of
+            # it is logged or carried out)
+            self.pending = self.sim.decide(self.k)
+            if self.level == "lowctrl":
+                self.advice = self.sim.lowctrl_commands()

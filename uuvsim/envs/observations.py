@@ -16,6 +16,7 @@ from collections import OrderedDict
 import numpy as np
 from dm_env import specs
 
+from uuvsim.envs.actions import FormctrlActions
 from uuvsim.formation import VIRTUAL_LEADER, desired_displacement, effective_leader, slot_of
 from uuvsim.kinematics import displacement
 
@@ -33,7 +34,7 @@ FIELDS = {
     "leader": "the own leader: vehicle number, 0 for V0, -1 for none",
     "slot": "the slot held, 0 for none",
     "status": "0 normal, 1 communication fault, 2 vehicle fault, 3 escaping, 4 dropped",
-    "faults_known": "per vehicle as this agent knows: 0 none, 1 silent, 2 vehicle, 3 escaping",
+    "faults_known": "per vehicle, as known: 0 none, 1 silent, 2 vehicle, 3 escaping or dropped",
     "last_heard": "per vehicle, the sample of the last message heard from it (-1 never)",
     "under_formation_control": "1 when FORMCTRL steers it (the action is taken), else 0",
     "formctrl_advice": "FORMCTRL's control [surge m/s, yaw rate rad/s]; not steering: slowest",
@@ -46,7 +47,9 @@ FIELDS = {
 SENSOR_PREFIX = "sensor/"  #: lowctrl level: ``<vehicle>/sensor/<MJCF sensor>``, MuJoCo's reading
 
 
-def formctrl_observation(mission, vehicle: int, truth: bool, actions) -> dict[str, np.ndarray]:
+def formctrl_observation(
+    mission, vehicle: int, truth: bool, actions: FormctrlActions
+) -> dict[str, np.ndarray]:
     """The formation-level observation of 0-based ``vehicle`` (see :data:`FIELDS`).
 
     ``actions`` (:class:`~uuvsim.envs.actions.FormctrlActions`) gives FORMCTRL's advice in the
@@ -72,7 +75,7 @@ def formctrl_observation(mission, vehicle: int, truth: bool, actions) -> dict[st
         leader, offset = found
         d_ref = desired_displacement(offset)
         if leader == VIRTUAL_LEADER:
-            d = displacement(v0.pose(min(mission.k, mission.samples - 1)), pose)
+            d = displacement(v0.pose(mission.k), pose)  # V0's path runs past the end
         elif leader in relative:
             d = relative[leader]
     readings, valid = _readings(decision.sensed.readings)

@@ -25,6 +25,7 @@ class _MissionStepping:
     """What both physics share: the mission, and the choices waiting for the next step."""
 
     mission: SteppedMission
+    _replaced: dict = {}  #: the choices for the next step (set by :meth:`replace`)
 
     def replace(self, replaced: dict[int, object]) -> None:
         """Hold the outside controller's choices (0-based vehicle -> value) for the next step."""
@@ -33,12 +34,8 @@ class _MissionStepping:
     def step(self, n_sub_steps: int = 1) -> None:
         """Advance the mission by ``n_sub_steps`` decision points (held choices on the first)."""
         for _ in range(n_sub_steps):
-            self.mission.step(getattr(self, "_replaced", {}))
+            self.mission.step(self._replaced)
             self._replaced = {}
-
-    def control_timestep(self) -> float:
-        """Simulated seconds per step of the mission."""
-        return self.mission.step_s
 
 
 class FleetPhysics(_MissionStepping, dm_mujoco.Physics):
@@ -54,6 +51,7 @@ class FleetPhysics(_MissionStepping, dm_mujoco.Physics):
     def reset(self, keyframe_id=None) -> None:
         """Start the mission again; the physics now wraps the new plant's data."""
         self.mission.reset()
+        # dm_control's own way to re-point a Physics at new data (as its from_* constructors do)
         self._reload_from_data(wrapper.MjData(self.mission.sim.plant.data))
 
     def after_reset(self) -> None:

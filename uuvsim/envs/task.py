@@ -80,14 +80,21 @@ class FleetTask(control.Task):
         """Check the actions, then hold them for the physics' next step."""
         taken = checked(action, self.actions, self._advice())
         replaced = {}
-        for i, name in zip(self.vehicles, self.names, strict=True):
+        for row, (i, name) in enumerate(zip(self.vehicles, self.names, strict=True)):
             a = taken[name]
-            previous = self._last.get(name, a)
-            span = self._span if self._span.ndim == 1 else self._span[self.names.index(name)]
-            self._change[name] = float(np.sum(((a - previous) / span) ** 2))
-            self._last[name] = a
+            self._change[name] = 0.0
+            if self._taken(i):  # effort is charged for an action carried out
+                previous = self._last.get(name, a)
+                self._change[name] = float(np.sum(((a - previous) / self._span[row]) ** 2))
+                self._last[name] = a
             replaced[i] = self._replacement(i, name, a)
         physics.replace(replaced)
+
+    def _taken(self, vehicle: int) -> bool:
+        """Whether ``vehicle``'s action is carried out this step (not so in fault at formctrl)."""
+        if self.mission.level == "lowctrl":
+            return True
+        return self.mission.pending.decisions[vehicle].under_formation_control
 
     def get_observation(self, physics) -> OrderedDict:
         """Every controlled vehicle's entries, keyed ``<vehicle>/<field>``."""
@@ -129,7 +136,7 @@ class FleetTask(control.Task):
     def _formation_errors(self) -> np.ndarray:
         sim = self.mission.sim
         q = sim.units.pose_from_si(sim.plant.poses())
-        err, _ = sim.formation_errors(min(self.mission.k, self.mission.samples - 1), q)
+        err, _ = sim.formation_errors(self.mission.k, q)  # V0's path runs past the end
         return np.nan_to_num(err)
 
     def _inside(self) -> np.ndarray:
