@@ -52,7 +52,7 @@ def test_the_others_plan_round_an_escaping_vehicle_s_escape_not_its_stale_stop_f
     knowledge.absorb([EscapeStatus(2, 15, False, (0.5, 0.0, 0.2))])
     move, age = knowledge.last_control(2, 16)
     np.testing.assert_array_equal(move, [0.5, 0.0, 0.2])  # not the flag's standstill
-    assert age == 1
+    assert age == 0  # the manoeuvre it flies, not all it could do
     # a newer fault flag (a vehicle that stops escaping would flag again) wins again
     knowledge.absorb([FaultFlag(2, 17, 10, False, (2.0, 0.0, 0.0), (0.0, 0.0, 0.0))])
     np.testing.assert_array_equal(knowledge.last_control(2, 18)[0], np.zeros(3))

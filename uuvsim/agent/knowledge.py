@@ -140,16 +140,18 @@ class FleetKnowledge:
         """The last control ``vehicle`` is known to have applied, and how many samples ago.
 
         From its escape status or its fault flag, whichever is newer (an escaping vehicle is
-        in vehicle fault too, and its last flag, from before the escape, says it stood still;
-        age 0 for a flag: a vehicle in fault goes on making the movement it reports, as it has
-        no control left), or its broadcast plan (whose first control is the one it applied);
-        None if nothing was heard.
+        in vehicle fault too, and its last flag, from before the escape, says it stood still),
+        with age 0: a vehicle in fault goes on making the movement it reports, as it has no
+        control left, and one executing ESCAPE flies its emergency manoeuvre, not a plan, so
+        that its neighbours plan round that movement rather than round all it could do (which
+        holds them still); or from its broadcast plan (whose first control is the one it
+        applied). None if nothing was heard.
         """
         fault = self.vehicle_faults.get(vehicle)
         escape = self.escaping.get(vehicle)
         flagged = fault is not None and fault.move is not None
         if escape is not None and escape.move is not None and (not flagged or escape.k >= fault.k):
-            return np.array(escape.move, dtype=float), k - escape.k
+            return np.array(escape.move, dtype=float), 0
         if flagged:
             return np.array(fault.move, dtype=float), 0
         msg = self.plans.get(vehicle)
