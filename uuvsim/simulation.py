@@ -417,7 +417,7 @@ class Simulation:
 
     def lowctrl_commands(self) -> np.ndarray:
         """Every vehicle's LOWCTRL command for the coming tick, shape (n, plant commands)."""
-        fleet = self._lowctrl_fleet()
+        fleet = self.fleet_lowctrl  # checked against the agents' LOWCTRLs once, in start()
         if fleet is not None:
             return fleet.tick(self.lowctrl_dt)
         return np.array([a.lowctrl.tick(self.lowctrl_dt) for a in self.agents], float)
@@ -455,7 +455,7 @@ class Simulation:
 
     def fly_sample(self, k: int, on_tick=None) -> None:
         """The LOWCTRL ticks of sample ``k`` and the plant's physics between them."""
-        fleet_lowctrl = self._lowctrl_fleet()
+        fleet_lowctrl = self.fleet_lowctrl
         try:
             # in one compiled call where the plant can fly them so (the same flight); a live
             # view needs every tick in Python

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from uuvsim.envs.environment import make
+from uuvsim.envs.environment import make, resolve_scenario
 
 
 def _box(spec, gym_spaces):
@@ -34,20 +34,13 @@ class Episodes:
     """
 
     def __init__(self, scenario, control, vehicles, observe, seed, overrides, one=False):
+        scenario = resolve_scenario(scenario, overrides)  # loaded once, for every seed
         if one:
-            vehicles = [vehicles] if vehicles is not None else None
-        self._args = dict(
-            scenario=scenario, control=control, vehicles=vehicles, observe=observe,
-            overrides=overrides,
-        )  # fmt: skip
+            vehicles = [vehicles if vehicles is not None else scenario.vehicle_names[0]]
+        self._args = dict(scenario=scenario, control=control, vehicles=vehicles, observe=observe)
         self.seed = seed
         self.env = make(seed=seed, **self._args)
         self.names = list(self.env.action_spec())
-        if one:
-            self.env.close()  # the one vehicle: the scenario's first unless named
-            self._args["vehicles"] = self.names[:1]
-            self.env = make(seed=seed, **self._args)
-            self.names = self.names[:1]
         self.done = True  # until the first reset
 
     def reset(self, seed: int | None):

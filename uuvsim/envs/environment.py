@@ -53,10 +53,7 @@ def make(
         An unknown vehicle, control level or observation, or ``"lowctrl"`` on the kinematic
         plant.
     """
-    if not isinstance(scenario, Scenario):
-        scenario = load_scenario(scenario_path(scenario), list(overrides))
-    elif overrides:
-        raise UserError("overrides apply to a scenario given by name or file, not to a loaded one")
+    scenario = resolve_scenario(scenario, overrides)
     if seed is not None:
         scenario = scenario.model_copy(update={"seed": int(seed)})
     if control not in LEVELS:
@@ -81,6 +78,17 @@ def make(
     physics = FleetPhysics.of(mission) if mujoco else KinematicFleetPhysics(mission)
     task = FleetTask(mission, [names.index(v) for v in chosen], observe)
     return FleetEnvironment(physics, task)
+
+
+def resolve_scenario(scenario: str | Path | Scenario, overrides: list[str] = ()) -> Scenario:
+    """A scenario by name, file or as loaded, with ``--set``-style overrides (name or file only)."""
+    if isinstance(scenario, Scenario):
+        if overrides:
+            raise UserError(
+                "overrides apply to a scenario given by name or file, not to a loaded one"
+            )
+        return scenario
+    return load_scenario(scenario_path(scenario), list(overrides))
 
 
 class FleetEnvironment(rl_control.Environment):

@@ -62,11 +62,13 @@ class FleetTask(control.Task):
         self._collision = mpc.collision_distance
         self._last: dict[str, np.ndarray] = {}
         self._change: dict[str, float] = {}
+        self._judge()
 
     # -- dm_control's Task ---------------------------------------------------------------------
     def initialize_episode(self, physics) -> None:
         """The mission has just been reset with the physics: no action taken yet."""
         self._last, self._change = {}, {}
+        self._judge()
 
     def action_spec(self, physics):
         """A bounded array per controlled vehicle, by name (:mod:`uuvsim.envs.actions`)."""
@@ -108,13 +110,17 @@ class FleetTask(control.Task):
                 out[f"{name}/{field}"] = value
         return out
 
+    def after_step(self, physics) -> None:
+        """Judge the step once, from the truth after it: errors and collisions (both read them)."""
+        self._judge()
+
     def get_reward(self, physics) -> float:
         """The sum of the controlled vehicles' rewards (module docstring)."""
         return float(sum(self.rewards().values()))
 
     def get_termination(self, physics):
         """0 on a collision of a controlled vehicle, 1 at the mission's end, else None."""
-        if np.any(self._inside()):
+        if np.any(self._inside):
             return 0.0
         return 1.0 if self.mission.finished else None
 
@@ -122,32 +128,30 @@ class FleetTask(control.Task):
     def rewards(self) -> dict[str, float]:
         """Each controlled vehicle's reward for the last step, by name."""
         weights = self.mission.scenario.reward
-        errors = self._formation_errors()
-        inside = self._inside()
         return {
             name: -(
-                weights.formation_error * errors[i]
-                + weights.collision * float(inside[row])
+                weights.formation_error * self._errors[i]
+                + weights.collision * float(self._inside[row])
                 + weights.effort * self._change.get(name, 0.0)
             )
             for row, (i, name) in enumerate(zip(self.vehicles, self.names, strict=True))
         }
 
-    def _formation_errors(self) -> np.ndarray:
+    def _judge(self) -> None:
+        """Formation errors and collisions from one reading of the truth.
+
+        Every vehicle's true formation error, and per controlled vehicle whether another is
+        inside the collision distance in 3-D.
+        """
         sim = self.mission.sim
         q = sim.units.pose_from_si(sim.plant.poses())
         err, _ = sim.formation_errors(self.mission.k, q)  # V0's path runs past the end
-        return np.nan_to_num(err)
-
-    def _inside(self) -> np.ndarray:
-        """Per controlled vehicle: another vehicle inside the collision distance, in 3-D."""
-        sim = self.mission.sim
-        q = sim.units.pose_from_si(sim.plant.poses())
+        self._errors = np.nan_to_num(err)
         z = sim.plant.depths() / sim.units.length_m
         points = np.column_stack([q[:, :2], z])
         gaps = np.linalg.norm(points[self.vehicles, None, :] - points[None, :, :], axis=2)
         gaps[np.arange(len(self.vehicles)), self.vehicles] = np.inf
-        return gaps.min(axis=1) < self._collision
+        self._inside = gaps.min(axis=1) < self._collision
 
     def _advice(self) -> dict[str, np.ndarray]:
         """The paper's own action of each controlled vehicle now, in the action's units."""
