@@ -38,6 +38,7 @@ import sys
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -77,6 +78,92 @@ class SolveOutcome:
     lam_g: np.ndarray | None = None  #: multipliers of the constraints
 
 
+class Bounds(NamedTuple):
+    """Constant bounds of an NLP: ``lbx <= x <= ubx`` and ``lbg <= g(x, p) <= ubg``."""
+
+    lbx: np.ndarray
+    ubx: np.ndarray
+    lbg: np.ndarray
+    ubg: np.ndarray
+
+
+@dataclass
+class _Reduced:
+    """The NLP with its fixed variables substituted and its parameter-only constraints apart."""
+
+    x: ca.SX  #: the free variables
+    x_full: ca.SX  #: the full decision vector in terms of them
+    f: ca.SX
+    g: ca.SX  #: the constraints that depend on the free variables
+    g_all: ca.SX  #: every constraint, fixed variables substituted
+    free: np.ndarray  #: indices of the free variables in the full vector
+    kept: np.ndarray  #: indices of the constraints in ``g``
+    dropped: list  #: indices of the constraints on parameters only
+    bounds: Bounds  #: the bounds of the free variables and of the kept constraints
+    full_bounds: Bounds
+
+    @classmethod
+    def of(cls, nlp: dict, bounds: Bounds) -> _Reduced:
+        """``nlp`` reduced: variables whose bounds coincide replaced by their value."""
+        x, f = nlp["x"], nlp["f"]
+        g = nlp.get("g", ca.SX(0, 1))
+        fixed = bounds.lbx == bounds.ubx
+        free = np.flatnonzero(~fixed)
+        xr = ca.SX.sym("xr", len(free))
+        x_full = ca.SX.zeros(x.numel())
+        for i, j in enumerate(free):
+            x_full[int(j)] = xr[i]
+        for j in np.flatnonzero(fixed):
+            x_full[int(j)] = float(bounds.lbx[j])
+        f_r = ca.substitute(f, x, x_full)
+        g_r = ca.substitute(g, x, x_full)
+        depends = np.array([ca.depends_on(g_r[i], xr) for i in range(g_r.numel())], bool)
+        kept = np.flatnonzero(depends)
+        dropped = [int(i) for i in np.flatnonzero(~depends)]
+        g_k = g_r[[int(i) for i in kept]]
+        reduced = Bounds(bounds.lbx[free], bounds.ubx[free], bounds.lbg[kept], bounds.ubg[kept])
+        return cls(xr, x_full, f_r, g_k, g_r, free, kept, dropped, reduced, bounds)
+
+    def check_function(self, name: str, nlp: dict, extras: list) -> ca.Function:
+        """``{name}_check``: the full x, the cost, the KKT residuals and the extras at a point."""
+        x, p = nlp["x"], nlp["p"]
+        xr, g_k = self.x, self.g
+        lam_g, lam_x = ca.SX.sym("lam_g", g_k.numel()), ca.SX.sym("lam_x", xr.numel())
+        pr, du, co = _kkt_residuals(self.f, g_k, xr, lam_g, lam_x, self.bounds)
+        if self.dropped:
+            # constraints on parameters only (the fixed sway against the last applied one)
+            full, dropped = self.full_bounds, self.dropped
+            lo_b, hi_b = _finite_bounds(full.lbg[dropped], full.ubg[dropped])
+            g_d = self.g_all[dropped]
+            pr = ca.fmax(pr, ca.mmax(ca.fmax(ca.fmax(lo_b - g_d, g_d - hi_b), 0)))
+        outputs = [self.x_full, self.f, pr, du, co]
+        outputs += [ca.substitute(e, x, self.x_full) for e in extras]
+        return ca.Function(f"{name}_check", [xr, p, lam_g, lam_x], outputs)
+
+
+def _sqp_options(max_iter: int, overrides: dict | None) -> dict:
+    """The ``sqpmethod`` options: qpOASES, the exact Hessian clipped, quiet, never raising."""
+    return {
+        "qpsol": "qpoases",
+        "hessian_approximation": "exact",
+        "convexify_strategy": "eigen-clip",
+        "max_iter": max_iter,
+        "tol_pr": 1e-8,
+        "tol_du": 1e-7,
+        "min_step_size": 1e-14,
+        "c1": 1e-6,
+        "beta": 0.5,
+        "max_iter_ls": 8,
+        "print_header": False,
+        "print_iteration": False,
+        "print_status": False,
+        "print_time": False,
+        "error_on_fail": False,
+        "qpsol_options": {"printLevel": "none", "error_on_fail": False},
+        **(overrides or {}),
+    }
+
+
 class CompiledSqp:
     """An NLP with constant bounds, solved by a compiled SQP method with an IPOPT rescue.
 
@@ -86,8 +173,8 @@ class CompiledSqp:
         A C identifier naming the solver.
     nlp : dict
         CasADi SX problem ``{"x", "p", "f", "g"}``.
-    lbx, ubx, lbg, ubg : array_like
-        The bounds; they are built into the solver.
+    bounds : Bounds
+        The bounds (array_like each); they are built into the solver.
     extras : list of casadi.SX, optional
         Expressions of ``nlp["x"]`` and ``nlp["p"]`` evaluated at the solution and returned with it
         (dense, column-major), so that the caller needs no second call.
@@ -106,92 +193,35 @@ class CompiledSqp:
         self,
         name: str,
         nlp: dict,
-        lbx,
-        ubx,
-        lbg,
-        ubg,
+        bounds: Bounds,
         extras: list | None = None,
         max_iter: int = 50,
         rescue_options: dict | None = None,
         compile: bool = True,
         sqp_options: dict | None = None,
     ):
-        x, p, f = nlp["x"], nlp["p"], nlp["f"]
-        g = nlp.get("g", ca.SX(0, 1))
+        x, p = nlp["x"], nlp["p"]
         extras = list(extras or [])
-        self.n, self.ng = x.numel(), g.numel()
-        self._lbx, self._ubx = np.asarray(lbx, float), np.asarray(ubx, float)
-        self._lbg, self._ubg = np.asarray(lbg, float), np.asarray(ubg, float)
-        fixed = self._lbx == self._ubx
-        free = np.flatnonzero(~fixed)
-        xr = ca.SX.sym("xr", len(free))
-        x_full = ca.SX.zeros(self.n)
-        for i, j in enumerate(free):
-            x_full[int(j)] = xr[i]
-        for j in np.flatnonzero(fixed):
-            x_full[int(j)] = float(self._lbx[j])
-        f_r = ca.substitute(f, x, x_full)
-        g_r = ca.substitute(g, x, x_full)
-        depends = np.array([ca.depends_on(g_r[i], xr) for i in range(g_r.numel())], bool)
-        kept = np.flatnonzero(depends)
-        dropped = [int(i) for i in np.flatnonzero(~depends)]
-        g_k = g_r[[int(i) for i in kept]]
-        lbx_r, ubx_r = self._lbx[free], self._ubx[free]
-        lbg_r, ubg_r = self._lbg[kept], self._ubg[kept]
+        self._lbx, self._ubx, self._lbg, self._ubg = (np.asarray(b, float) for b in bounds)
+        reduced = _Reduced.of(nlp, Bounds(self._lbx, self._ubx, self._lbg, self._ubg))
+        self.n, self.ng = x.numel(), reduced.g_all.numel()
 
         # The functions the SQP method calls, named so that casadi.external finds them
-        functions = _oracle_functions(name, xr, p, f_r, g_k)
-        lam_g, lam_x = ca.SX.sym("lam_g", g_k.numel()), ca.SX.sym("lam_x", xr.numel())
-        pr, du, co = _kkt_residuals(f_r, g_k, xr, lam_g, lam_x, lbx_r, ubx_r, lbg_r, ubg_r)
-        if dropped:
-            # constraints on parameters only (the fixed sway against the last applied one)
-            lo_b, hi_b = _finite_bounds(self._lbg[dropped], self._ubg[dropped])
-            g_d = g_r[dropped]
-            pr = ca.fmax(pr, ca.mmax(ca.fmax(ca.fmax(lo_b - g_d, g_d - hi_b), 0)))
-        outputs = [x_full, f_r, pr, du, co] + [ca.substitute(e, x, x_full) for e in extras]
-        functions.append(ca.Function(f"{name}_check", [xr, p, lam_g, lam_x], outputs))
+        functions = _oracle_functions(name, reduced.x, p, reduced.f, reduced.g)
+        functions.append(reduced.check_function(name, nlp, extras))
         loaded = _compiled(functions, name) if compile else None
         self.compiled = loaded is not None
         fn = {F.name(): F for F in functions} if loaded is None else loaded
-        opts = {
-            "qpsol": "qpoases",
-            "hessian_approximation": "exact",
-            "convexify_strategy": "eigen-clip",
-            "max_iter": max_iter,
-            "tol_pr": 1e-8,
-            "tol_du": 1e-7,
-            "min_step_size": 1e-14,
-            "c1": 1e-6,
-            "beta": 0.5,
-            "max_iter_ls": 8,
-            "print_header": False,
-            "print_iteration": False,
-            "print_status": False,
-            "print_time": False,
-            "error_on_fail": False,
-            "qpsol_options": {"printLevel": "none", "error_on_fail": False},
-            **(sqp_options or {}),
-        }
+        opts = _sqp_options(max_iter, sqp_options)
         if loaded is not None:
             opts["hess_lag"], opts["jac_fg"] = fn[f"{name}_hess"], fn[f"{name}_jac_fg"]
             oracle = fn[f"{name}_fg"]
         else:
-            oracle = {"x": xr, "p": p, "f": f_r, "g": g_k}
+            oracle = {"x": reduced.x, "p": p, "f": reduced.f, "g": reduced.g}
         self._sqp_definition = (f"{name}_sqp", "sqpmethod", oracle, opts)
         self._check = fn[f"{name}_check"]
-        self._free, self._kept = free, kept
-        # Bound numpy buffers: a call costs microseconds instead of CasADi's argument conversion
-        nr, nk = len(free), len(kept)
-        self._in = {
-            "x0": np.zeros(nr),
-            "p": np.zeros(p.numel()),
-            "lbx": lbx_r.copy(),
-            "ubx": ubx_r.copy(),
-            "lbg": lbg_r.copy(),
-            "ubg": ubg_r.copy(),
-            "lam_x0": np.zeros(nr),
-            "lam_g0": np.zeros(nk),
-        }
+        self._free, self._kept = reduced.free, reduced.kept
+        self._bind_inputs(reduced, p.numel())
         self.clear_memory()  # builds the SQP method
         self._res = {name_: np.zeros(self._sqp.nnz_out(name_)) for name_ in self._sqp.name_out()}
         self._bind_sqp()
@@ -210,6 +240,20 @@ class CompiledSqp:
             **(rescue_options or {}),
         }
         self._rescue = ca.nlpsol(f"{name}_rescue", "ipopt", nlp, rescue)
+
+    def _bind_inputs(self, reduced: _Reduced, n_parameters: int) -> None:
+        # Bound numpy buffers: a call costs microseconds instead of CasADi's argument conversion
+        nr, nk = len(reduced.free), len(reduced.kept)
+        self._in = {
+            "x0": np.zeros(nr),
+            "p": np.zeros(n_parameters),
+            "lbx": reduced.bounds.lbx.copy(),
+            "ubx": reduced.bounds.ubx.copy(),
+            "lbg": reduced.bounds.lbg.copy(),
+            "ubg": reduced.bounds.ubg.copy(),
+            "lam_x0": np.zeros(nr),
+            "lam_g0": np.zeros(nk),
+        }
 
     def clear_memory(self) -> None:
         """Forget what earlier solves left behind: the SQP method built again, as when new.
@@ -441,8 +485,9 @@ def _finite_bounds(lo, hi):
     return lo_b, hi_b
 
 
-def _kkt_residuals(f, g, x, lam_g, lam_x, lbx, ubx, lbg, ubg):
+def _kkt_residuals(f, g, x, lam_g, lam_x, bounds: Bounds):
     """Primal infeasibility, stationarity and complementarity (with signs) of a candidate."""
+    lbx, ubx, lbg, ubg = bounds
     stationarity = ca.gradient(f, x) + lam_x
     if g.numel():
         stationarity += ca.jtimes(g, x, lam_g, True)

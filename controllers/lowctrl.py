@@ -15,7 +15,7 @@ sample time (``dt``, a divisor of Ts) with the glider's three actuators:
 * **Horizontal speed** (buoyancy engine, with the pitch held by the moving mass). The pump
   magnitude is the steady-glide feed-forward ``(v / k_h)^2`` (speed ∝ √buoyancy) plus a PI on
   the horizontal speed through the water; the sign of the pump follows the dive or climb. The
-  pitch is held at ±``glide_pitch_deg`` by the PID of :class:`uuvsim.glide.PitchController`.
+  pitch is held at ±``glide_pitch_deg`` by the PID of :class:`controllers.pitch.PitchController`.
 * **Depth band**. Dive to the lower depth, climb to the upper, and inflect ahead of each limit
   by the distance the glider covers while the pump reverses, so the band is kept. The speed
   integrator is frozen while the pump reverses (the horizontal speed collapses then; integrating
@@ -38,7 +38,7 @@ sample time (``dt``, a divisor of Ts) with the glider's three actuators:
   surfaces the vehicle; with failed actuators it releases the emergency drop weight.
 
 Gains come from a JSON file written by ``uuvsim tune`` (``controllers/gains/<vehicle>.json`` is
-the committed default), checked on load; a bad file is a :class:`~uuvsim.errors.UserError`
+the committed default), checked on load; a bad file raises :class:`GainsError`
 naming the file and the field.
 
 Examples
@@ -66,9 +66,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from controllers import lowctrl_core as core
-from controllers import lowctrl_flight
-from uuvsim.errors import UserError
-from uuvsim.plant.mujoco_kernels import FLIGHT_FIELDS
+from controllers.flight_data import FLIGHT_FIELDS
 
 GAINS_DIR = Path(__file__).resolve().parent / "gains"  # committed default gains, per vehicle
 
@@ -102,7 +100,7 @@ class SpeedGains(_Strict):
 
 
 class PitchGains(_Strict):
-    """Pitch hold on the moving mass (see :class:`uuvsim.glide.PitchController`)."""
+    """Pitch hold on the moving mass (see :class:`controllers.pitch.PitchController`)."""
 
     kp: float = Field(gt=0, description="m per rad")
     ki: float = Field(ge=0, description="m per rad s")
@@ -126,6 +124,10 @@ def gains_path(vehicle: str = "slocum") -> Path:
     return GAINS_DIR / f"{vehicle}.json"
 
 
+class GainsError(ValueError):
+    """A gains file that cannot be read, or whose values are missing or out of range."""
+
+
 def load_gains(path: str | Path | None = None, vehicle: str = "slocum") -> Gains:
     """Read and check a gains file.
 
@@ -142,7 +144,7 @@ def load_gains(path: str | Path | None = None, vehicle: str = "slocum") -> Gains
 
     Raises
     ------
-    UserError
+    GainsError
         The file is missing, not JSON, or a field is missing or out of range; the message names
         the file and the field.
     """
@@ -150,16 +152,16 @@ def load_gains(path: str | Path | None = None, vehicle: str = "slocum") -> Gains
     try:
         data = json.loads(path.read_text())
     except FileNotFoundError:
-        raise UserError(f"{path}: gains file not found; write one with 'uuvsim tune'") from None
+        raise GainsError(f"{path}: gains file not found; write one with 'uuvsim tune'") from None
     except (OSError, json.JSONDecodeError) as err:
-        raise UserError(f"{path}: not a readable JSON gains file ({err})") from None
+        raise GainsError(f"{path}: not a readable JSON gains file ({err})") from None
     try:
         return Gains.model_validate(data)
     except ValidationError as err:
         first = err.errors()[0]
         field = ".".join(str(p) for p in first["loc"]) or "<root>"
         got = "" if first["type"] == "missing" else f", got {first.get('input')!r}"
-        raise UserError(f"{path}: {field}: {first['msg']}{got}") from None
+        raise GainsError(f"{path}: {field}: {first['msg']}{got}") from None
 
 
 def save_gains(gains: Gains, path: str | Path) -> Path:
@@ -224,10 +226,10 @@ class GliderLowLevelController:
         self.dt = float(dt if dt is not None else self.gains.dt)
         upper, lower = (float(d) for d in depth_band)
         if not 0 <= upper < lower:
-            raise UserError(f"depth band {depth_band}: expected 0 <= upper < lower [m]")
+            raise ValueError(f"depth band {depth_band}: expected 0 <= upper < lower [m]")
         self.depth_band = (upper, lower)
         if track not in ("heading", "course"):
-            raise UserError(f"track {track!r}: expected 'heading' or 'course'")
+            raise ValueError(f"track {track!r}: expected 'heading' or 'course'")
         self.track = track
         self._lo, self._hi, self._rate = plant.actuator_limits(index)
         self._gains = self._gains_record()
@@ -533,8 +535,8 @@ class FleetLowctrl:
         """``ticks`` samples of :meth:`tick`, the plant advancing ``dt`` after each, compiled.
 
         The same flight as ticking and advancing the plant ``ticks`` times, to the bit, in one
-        call (:mod:`controllers.lowctrl_flight`), when the plant can fly it so (a current that
-        is steady and varies with depth only).
+        call (the plant's ``fly``, which compiles these loops in), when the plant can fly it so
+        (a current that is steady and varies with depth only).
 
         Returns
         -------
@@ -542,4 +544,4 @@ class FleetLowctrl:
             Whether it was flown; if not, nothing was done: tick and advance one by one.
         """
         arrays = (self._states, self._gains, self._flights, self._out)
-        return self.plant.fly(lowctrl_flight.fly, ticks, dt, arrays, self._out)
+        return self.plant.fly(ticks, dt, arrays, self._out)

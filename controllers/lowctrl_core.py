@@ -10,9 +10,9 @@ formation sample and Python's per-call costs would otherwise exceed the physics.
 
 State and gains are NumPy record arrays (:data:`STATE`, :data:`GAINS`), one element per
 controller (or one row of a fleet's arrays), so both Python and the compiled code read them by
-field name. Flight data follow :data:`uuvsim.plant.mujoco_kernels.FLIGHT_FIELDS`. The Numba
+field name. Flight data follow :data:`controllers.flight_data.FLIGHT_FIELDS`. The Numba
 cache is dropped when the modules whose code or constants the tick compiles in change
-(:mod:`uuvsim.compiled`).
+(:mod:`controllers.numba_cache`).
 """
 
 from __future__ import annotations
@@ -20,11 +20,26 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from uuvsim import glide
-from uuvsim.compiled import drop_stale
-from uuvsim.glide import pitch_pid
-from uuvsim.plant import mujoco_kernels
-from uuvsim.plant.mujoco_kernels import FLIGHT_FIELDS
+from controllers import flight_data, pitch
+from controllers.flight_data import (
+    BATTERY,
+    CURRENT_X,
+    CURRENT_Y,
+    DEPTH,
+    GROUND_X,
+    GROUND_Y,
+    HEADING,
+    PITCH,
+    PUMP_CC,
+    RUDDER,
+    SPEED,
+    WATER_X,
+    WATER_Y,
+    WATER_Z,
+    YAW_RATE,
+)
+from controllers.numba_cache import drop_stale
+from controllers.pitch import pitch_pid
 
 MIN_SPEED = 0.05  # m/s, below this the speed schedule and the rudder feed-forward saturate
 CURRENT_TAU = 60.0  # s, time constant of the low-pass current estimate
@@ -41,15 +56,6 @@ PITCH_OFF = np.radians(5.0)  # rad, pitch error beyond which the speed loop does
 #: Modes, by their number in :data:`STATE` ``mode``.
 MODES = ("dive", "climb", "surface", "surfaced")
 DIVE, CLIMB, SURFACE, SURFACED = range(4)
-
-# Where the flight data has each entry.
-(DEPTH, PITCH, HEADING, YAW_RATE, SPEED, WATER_X, WATER_Y, WATER_Z, GROUND_X, GROUND_Y,
- CURRENT_X, CURRENT_Y, RUDDER, BATTERY, PUMP_CC) = (
-    FLIGHT_FIELDS.index(name)
-    for name in ("depth", "pitch", "heading", "yaw_rate", "speed_through_water", "water_x",
-                 "water_y", "water_z", "ground_x", "ground_y", "current_x", "current_y",
-                 "rudder", "battery", "pump_cc")
-)  # fmt: skip
 
 #: What LOWCTRL remembers between samples.
 STATE = np.dtype(
@@ -278,7 +284,7 @@ def tick(state, gains, f, dt, out):
     gains : ndarray of :data:`GAINS`, shape (1,)
         Gains and limits.
     f : ndarray
-        Flight data (:data:`uuvsim.plant.mujoco_kernels.FLIGHT_FIELDS`).
+        Flight data (:data:`controllers.flight_data.FLIGHT_FIELDS`).
     dt : float
         Sample time [s].
     out : ndarray, shape (3,)
@@ -333,4 +339,4 @@ def _failed_one(s, f, out):
     out[0], out[1], out[2] = s.cmd_rudder, s.cmd_battery, s.cmd_pump
 
 
-drop_stale(tick, __file__, [glide.__file__, mujoco_kernels.__file__])
+drop_stale(tick, __file__, [pitch.__file__, flight_data.__file__])

@@ -63,7 +63,7 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-from controllers.compiled_sqp import CompiledSqp, bind_buffers
+from controllers.compiled_sqp import Bounds, CompiledSqp, bind_buffers
 
 NO_NEIGHBOUR = 1.0e3  # formation units: where unused collision-constraint slots are parked
 NO_STABILITY_BOUND = 1.0e9  # r_k when the stability constraint does not apply this sample
@@ -89,6 +89,15 @@ COLLISIONS = ("reachable", "paper")
 EFFORTS = ("absolute", "slot")
 MERIT_VIOLATION = 1.0e4  #: weight of a start's constraint violations in its merit
 EVASIVE_PENALTY = 1.0e4  #: weight of the evasive problem's clearance beyond the first move
+
+
+def safety_distance(collision_distance, v_min, v_max, s_min, s_max) -> float:
+    """Right-hand side of (22): d + sqrt(2) max(|v_min|, |s_min|, |v_max|, |s_max|).
+
+    Two vehicles that keep it apart cannot meet within d in one move, whatever each does.
+    """
+    speed = max(abs(v_min), abs(s_min), abs(v_max), abs(s_max))
+    return float(collision_distance + np.sqrt(2.0) * speed)
 
 
 def _frozen(values) -> np.ndarray:
@@ -186,8 +195,10 @@ class NdmpcSettings:
 
     @cached_property
     def safety_distance(self) -> float:
-        """Right-hand side of (22): d + sqrt(2) max(|v_min|, |s_min|, |v_max|, |s_max|)."""
-        return self.collision_distance + np.sqrt(2.0) * self.max_speed
+        """Right-hand side of (22), :func:`safety_distance` of these settings."""
+        return safety_distance(
+            self.collision_distance, self.v_min, self.v_max, self.s_min, self.s_max
+        )
 
     @cached_property
     def keep_distance(self) -> float:
@@ -273,6 +284,57 @@ class NdmpcSolution:
     clearance_violation: float = 0.0
     #: (lam_x, lam_g) at the solution; pass them to the next sample's solve as a warm start
     multipliers: tuple[np.ndarray, np.ndarray] | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class Situation:
+    """What an agent knows when it poses its ND-MPC problem at sample k (formation units).
+
+    Attributes
+    ----------
+    d : ndarray (3,)
+        Current displacement d^{ji}_k (leader seen from this vehicle).
+    d_ref : ndarray (3,)
+        Desired displacement d̄^{ji}.
+    leader_plan : ndarray (p, 3)
+        Leader's predicted controls for k ... k+p-1.
+    prev_plan : ndarray (p, 3), optional
+        Own plan from k-1 (for k-1 ... k+p-2); default: all ``u_last``.
+    u_last : ndarray (3,), optional
+        Control applied at k-1; default zeros.
+    neighbours : ndarray (q, 3), optional
+        Other vehicles' configurations in this vehicle's frame; the nearest
+        ``settings.neighbours`` enter the collision constraint.
+    neighbour_plans : ndarray (q, p, 3), optional
+        Their predicted controls for k ... k+p-1; default: they stay where they are.
+    neighbour_trust : ndarray (q,), optional
+        The weight of the clearance kept from each neighbour's predicted path beyond the
+        first move: 1 where its predicted controls are fresh, less where they are a guess (a
+        stale plan), 0 for none (only the first-move constraint holds for it); default all
+        1. The evasive problem keeps the neighbours of weight 1 clear, hard.
+    r_k : float
+        The stability bound (21); the default switches the constraint off for this sample.
+    neighbour_moves : ndarray (q, 2, 3), optional
+        Per neighbour the lowest and highest (v, s, w) its next move can take
+        (:meth:`NdmpcSettings.next_move_range`); default any within the bounds.
+    """
+
+    d: np.ndarray
+    d_ref: np.ndarray
+    leader_plan: np.ndarray
+    prev_plan: np.ndarray | None = None
+    u_last: np.ndarray | None = None
+    neighbours: np.ndarray | None = None
+    neighbour_plans: np.ndarray | None = None
+    neighbour_trust: np.ndarray | None = None
+    r_k: float = NO_STABILITY_BOUND
+    neighbour_moves: np.ndarray | None = None
+
+    def own_past(self, p: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(prev_plan, u_last)`` with their defaults filled in, for a horizon of ``p``."""
+        u_last = np.zeros(3) if self.u_last is None else np.asarray(self.u_last, float)
+        prev_plan = np.tile(u_last, (p, 1)) if self.prev_plan is None else self.prev_plan
+        return prev_plan, u_last
 
 
 def nearest(neighbours: np.ndarray, m: int) -> np.ndarray:
@@ -427,8 +489,8 @@ class NdmpcProblem:
     --------
     >>> s = NdmpcSettings(5, 0, .5, 0, 0, 1, .35, 0, .7, 10, 10, 1, .4, 1, 1, .5)
     >>> mpc = NdmpcProblem(s)
-    >>> sol = mpc.solve(d=np.array([1.5, -1, 0]), d_ref=np.array([1, -1, 0]),
-    ...                 leader_plan=np.tile([.2, 0, 0], (5, 1)))
+    >>> sol = mpc.solve(Situation(d=np.array([1.5, -1, 0]), d_ref=np.array([1, -1, 0]),
+    ...                           leader_plan=np.tile([.2, 0, 0], (5, 1))))
     >>> bool(sol.success), bool(sol.plan[0, 0] > 0.2)
     (True, True)
     """
@@ -670,7 +732,10 @@ class NdmpcProblem:
         }
         if s.solver == "sqp":
             self._tail_solver = CompiledSqp(
-                f"ndmpc_tail_p{p}", tail_nlp, s.lower, s.upper, [], [], rescue_options=tail_opts
+                f"ndmpc_tail_p{p}",
+                tail_nlp,
+                Bounds(s.lower, s.upper, [], []),
+                rescue_options=tail_opts,
             )
         else:
             self._tail_solver = ca.nlpsol("terminal_min", "ipopt", tail_nlp, tail_opts)
@@ -710,10 +775,7 @@ class NdmpcProblem:
             self._fast = CompiledSqp(
                 f"ndmpc_{s.collision}_{kind}_p{p}_m{self.m}_k{sym.points}",
                 nlp,
-                self._lbx,
-                self._ubx,
-                self._lbg,
-                self._ubg,
+                Bounds(self._lbx, self._ubx, self._lbg, self._ubg),
                 extras=[ca.horzcat(*D)],
                 # IPOPT relaxes bounds by 1e-8, which the L1 slacks turn into a cost error
                 rescue_options={**opts, "ipopt.bound_relax_factor": 0.0},
@@ -956,21 +1018,12 @@ class NdmpcProblem:
         out[known] = np.minimum(out[known], keep**2)
         return out
 
-    def _parameters(
-        self,
-        d,
-        d_ref,
-        leader_plan,
-        prev_plan,
-        u_last,
-        neighbours,
-        neighbour_plans,
-        neighbour_trust,
-        r_k,
-        neighbour_moves,
-    ) -> tuple[np.ndarray, str]:
+    def _parameters(self, situation: Situation) -> tuple[np.ndarray, str]:
         """The parameter vector of a solve, and why no first move can keep clear ('' if one can)."""
         s, p, m = self.settings, self.p, self.m
+        prev_plan, u_last = situation.own_past(p)
+        neighbours, neighbour_trust = situation.neighbours, situation.neighbour_trust
+        neighbour_plans, neighbour_moves = situation.neighbour_plans, situation.neighbour_moves
         nb = np.zeros((m, 3))
         nb[:, :2] = NO_NEIGHBOUR
         nbu = np.zeros((m, p, 3))
@@ -995,9 +1048,9 @@ class NdmpcProblem:
             infeasible = ""
         params = np.concatenate(
             [
-                d,
-                d_ref,
-                leader_plan.ravel(),
+                situation.d,
+                situation.d_ref,
+                situation.leader_plan.ravel(),
                 prev_plan.ravel(),
                 u_last,
                 nb.ravel(),
@@ -1005,126 +1058,13 @@ class NdmpcProblem:
                 points.ravel(),
                 first_move,
                 trust,
-                [r_k],
+                [situation.r_k],
             ]
         )
         return params, infeasible
 
-    def _trust_of(self, params: np.ndarray) -> np.ndarray:
-        """The neighbours' trust weights within a parameter vector (just before r_k)."""
-        return params[-1 - self.m : -1]
-
-    def merits(self, plans: list[np.ndarray], d, d_ref, leader_plan, **known) -> np.ndarray:
-        """The merit of each of ``plans`` as a start (see :meth:`_merit`); ``known`` as solve's.
-
-        Infinite if no first move can keep clear.
-        """
-        p = self.p
-        u_last = known.get("u_last")
-        u_last = np.zeros(3) if u_last is None else np.asarray(u_last, float)
-        prev_plan = known.get("prev_plan")
-        prev_plan = np.tile(u_last, (p, 1)) if prev_plan is None else prev_plan
-        params, infeasible = self._parameters(
-            d,
-            d_ref,
-            leader_plan,
-            prev_plan,
-            u_last,
-            known.get("neighbours"),
-            known.get("neighbour_plans"),
-            known.get("neighbour_trust"),
-            known.get("r_k", NO_STABILITY_BOUND),
-            known.get("neighbour_moves"),
-        )
-        if infeasible:
-            return np.full(len(plans), np.inf)
-        lo, hi = self._lbx[: 3 * p], self._ubx[: 3 * p]
-        return np.array([self._merit_at(np.clip(u.ravel(), lo, hi), params)[0] for u in plans])
-
-    def solve(
-        self,
-        d: np.ndarray,
-        d_ref: np.ndarray,
-        leader_plan: np.ndarray,
-        prev_plan: np.ndarray | None = None,
-        u_last: np.ndarray | None = None,
-        neighbours: np.ndarray | None = None,
-        neighbour_plans: np.ndarray | None = None,
-        neighbour_trust: np.ndarray | None = None,
-        r_k: float = NO_STABILITY_BOUND,
-        warm_start: np.ndarray | None = None,
-        multipliers: tuple[np.ndarray, np.ndarray] | None = None,
-        neighbour_moves: np.ndarray | None = None,
-    ) -> NdmpcSolution:
-        """Solve the problem for the current information.
-
-        Parameters
-        ----------
-        d : ndarray (3,)
-            Current displacement d^{ji}_k (leader seen from this vehicle).
-        d_ref : ndarray (3,)
-            Desired displacement d̄^{ji}.
-        leader_plan : ndarray (p, 3)
-            Leader's predicted controls for k ... k+p-1.
-        prev_plan : ndarray (p, 3), optional
-            Own plan from k-1 (for k-1 ... k+p-2); default: all ``u_last``.
-        u_last : ndarray (3,), optional
-            Control applied at k-1; default zeros.
-        neighbours : ndarray (q, 3), optional
-            Other vehicles' configurations in this vehicle's frame; the nearest
-            ``settings.neighbours`` enter the collision constraint.
-        neighbour_plans : ndarray (q, p, 3), optional
-            Their predicted controls for k ... k+p-1; default: they stay where they are.
-        neighbour_trust : ndarray (q,), optional
-            The weight of the clearance kept from each neighbour's predicted path beyond the
-            first move: 1 where its predicted controls are fresh, less where they are a guess (a
-            stale plan), 0 for none (only the first-move constraint holds for it); default all
-            1. The evasive problem keeps the neighbours of weight 1 clear, hard.
-        r_k : float
-            The stability bound (21); the default switches the constraint off for this sample.
-        warm_start : ndarray (p, 3), optional
-            Initial guess; default the shifted previous plan.
-        multipliers : (ndarray, ndarray), optional
-            Multipliers to start from, as the previous sample's :class:`NdmpcSolution` holds them;
-            in closed loop they cut the SQP backend's iterations severalfold.
-        neighbour_moves : ndarray (q, 2, 3), optional
-            Per neighbour the lowest and highest (v, s, w) its next move can take
-            (:meth:`NdmpcSettings.next_move_range`); default any within the bounds.
-        """
-        p = self.p
-        t0 = time.perf_counter()
-        u_last = np.zeros(3) if u_last is None else np.asarray(u_last, float)
-        if prev_plan is None:
-            prev_plan = np.tile(u_last, (p, 1))
-        params, infeasible = self._parameters(
-            d,
-            d_ref,
-            leader_plan,
-            prev_plan,
-            u_last,
-            neighbours,
-            neighbour_plans,
-            neighbour_trust,
-            r_k,
-            neighbour_moves,
-        )
-        if warm_start is None:
-            warm_start = np.vstack([prev_plan[1:], prev_plan[-1:]])
-        params_trust = self._trust_of(params)
-        x0 = np.clip(warm_start.ravel(), self._lbx[: 3 * p], self._ubx[: 3 * p])
-        if infeasible:  # a failed solve, found without a solver's effort
-            plan = x0.reshape(p, 3)
-            return NdmpcSolution(
-                plan=plan,
-                prediction=self.predict(d, plan, leader_plan),
-                cost=np.inf,
-                success=False,
-                status=f"infeasible: {infeasible}",
-                stability_violation=0.0,
-                solve_ms=1e3 * (time.perf_counter() - t0),
-            )
-        slacks = self._slacks_at(x0, params)  # x0 is U (3, p) in column-major order
-        x0 = np.append(x0, np.clip(slacks, self._lbx[3 * p :], self._ubx[3 * p :]))
+    def _run(self, x0: np.ndarray, params: np.ndarray, multipliers):
+        """One solve on the backend: (x, cost, success, status, prediction or None, duals, ms)."""
         t0 = time.perf_counter()
         lam_x0, lam_g0 = (None, None) if multipliers is None else multipliers
         if self._fast is not None:
@@ -1144,6 +1084,65 @@ class NdmpcProblem:
             success, status = bool(stats["success"]), str(stats["return_status"])
             prediction = None
             duals = (np.asarray(out["lam_x"]).ravel(), np.asarray(out["lam_g"]).ravel())
+        return xs, cost, success, status, prediction, duals, solve_ms
+
+    def _trust_of(self, params: np.ndarray) -> np.ndarray:
+        """The neighbours' trust weights within a parameter vector (just before r_k)."""
+        return params[-1 - self.m : -1]
+
+    def merits(self, plans: list[np.ndarray], situation: Situation) -> np.ndarray:
+        """The merit of each of ``plans`` as a start (see :meth:`_merit`) in ``situation``.
+
+        Infinite if no first move can keep clear.
+        """
+        p = self.p
+        params, infeasible = self._parameters(situation)
+        if infeasible:
+            return np.full(len(plans), np.inf)
+        lo, hi = self._lbx[: 3 * p], self._ubx[: 3 * p]
+        return np.array([self._merit_at(np.clip(u.ravel(), lo, hi), params)[0] for u in plans])
+
+    def solve(
+        self,
+        situation: Situation,
+        warm_start: np.ndarray | None = None,
+        multipliers: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> NdmpcSolution:
+        """Solve the problem for what the agent knows now.
+
+        Parameters
+        ----------
+        situation : Situation
+            The displacements, the leader's plan, the own past and the neighbours.
+        warm_start : ndarray (p, 3), optional
+            Initial guess; default the shifted previous plan.
+        multipliers : (ndarray, ndarray), optional
+            Multipliers to start from, as the previous sample's :class:`NdmpcSolution` holds them;
+            in closed loop they cut the SQP backend's iterations severalfold.
+        """
+        p = self.p
+        t0 = time.perf_counter()
+        d, leader_plan = situation.d, situation.leader_plan
+        prev_plan, _ = situation.own_past(p)
+        params, infeasible = self._parameters(situation)
+        if warm_start is None:
+            warm_start = np.vstack([prev_plan[1:], prev_plan[-1:]])
+        params_trust = self._trust_of(params)
+        x0 = np.clip(warm_start.ravel(), self._lbx[: 3 * p], self._ubx[: 3 * p])
+        if infeasible:  # a failed solve, found without a solver's effort
+            plan = x0.reshape(p, 3)
+            return NdmpcSolution(
+                plan=plan,
+                prediction=self.predict(d, plan, leader_plan),
+                cost=np.inf,
+                success=False,
+                status=f"infeasible: {infeasible}",
+                stability_violation=0.0,
+                solve_ms=1e3 * (time.perf_counter() - t0),
+            )
+        slacks = self._slacks_at(x0, params)  # x0 is U (3, p) in column-major order
+        x0 = np.append(x0, np.clip(slacks, self._lbx[3 * p :], self._ubx[3 * p :]))
+        xs, cost, success, status, prediction, duals, solve_ms = self._run(x0, params, multipliers)
         plan = xs[: 3 * p].reshape(p, 3)
         slack = float(xs[-1]) if self._has_slack else 0.0
         clear = xs[3 * p : 3 * p + len(self._keep_slacks)]

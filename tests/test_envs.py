@@ -162,9 +162,7 @@ def test_a_steered_vehicle_flies_the_action_and_broadcasts_it_held():
 
 
 def test_reward_is_the_formation_error_and_a_collision_ends_the_episode():
-    env = envs.make(
-        "paper_sect5", vehicles=["V2", "V3"], overrides=[*SHORT, "reward.effort=0"]
-    )
+    env = envs.make("paper_sect5", vehicles=["V2", "V3"], overrides=[*SHORT, "reward.effort=0"])
     rewards, _, _ = rollout(env, advice)
     record = env.physics.mission.sim.record
     # before the first fault (f1 at k = 30) the reward after sample k is -(e2 + e3) at k + 1

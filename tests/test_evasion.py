@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from controllers.ndmpc import NdmpcProblem, NdmpcSettings
+from controllers.ndmpc import NdmpcProblem, NdmpcSettings, Situation
 from uuvsim.agent.formctrl import FormationController
 from uuvsim.kinematics import displacement, formation_step, unicycle_step
 from uuvsim.scenario import load_scenario, scenario_path
@@ -43,8 +43,8 @@ def test_the_evasive_plan_keeps_what_the_bounds_allow(problems, known):
         neighbour_plans=STILL,
         neighbour_trust=np.array([known]),
     )
-    assert normal.solve(*args, **kwargs).status.startswith("infeasible")
-    sol = evasive.solve(*args, **kwargs)
+    assert normal.solve(Situation(*args, **kwargs)).status.startswith("infeasible")
+    sol = evasive.solve(Situation(*args, **kwargs))
     assert sol.success, sol.status
     first = np.hypot(*(blocker[0, :2] - sol.plan[0, :2]))
     if known:  # the blocker's plan is known: d, hard, along its path over the horizon
@@ -65,7 +65,9 @@ def test_a_stopped_vehicle_inside_the_keep_distance_is_evaded_too():
     assert np.hypot(*blocker[0, :2]) < GLIDER.keep_distance
     args = (np.array([3.0, 0.0, 0.0]), np.array([1.0, 0.0, 0.0]), np.tile([0.2, 0, 0], (5, 1)))
     known = dict(neighbour_plans=STILL, neighbour_moves=STOPPED, neighbour_trust=np.ones(1))
-    blocked = normal.solve(*args, u_last=np.array([0.2, 0, 0]), neighbours=blocker, **known)
+    blocked = normal.solve(
+        Situation(*args, u_last=np.array([0.2, 0, 0]), neighbours=blocker, **known)
+    )
     assert blocked.status.startswith("infeasible")
     controller = FormationController(GLIDER)
     controller.note_applied(np.array([0.2, 0, 0]))
@@ -99,12 +101,14 @@ def test_the_first_move_does_not_pass_through_a_neighbour_close_ahead(problems):
     _, evasive = problems
     close = np.array([[0.25, 0.05, 0.0]])
     sol = evasive.solve(
-        np.array([3.0, 0.0, 0.0]),
-        np.array([1.0, 0.0, 0.0]),
-        np.tile([0.2, 0, 0], (5, 1)),
-        u_last=np.array([0.2, 0, 0]),
-        neighbours=close,
-        neighbour_trust=np.array([0.0]),
+        Situation(
+            np.array([3.0, 0.0, 0.0]),
+            np.array([1.0, 0.0, 0.0]),
+            np.tile([0.2, 0, 0], (5, 1)),
+            u_last=np.array([0.2, 0, 0]),
+            neighbours=close,
+            neighbour_trust=np.array([0.0]),
+        )
     )
     assert sol.success, sol.status
     along = np.linspace(0.0, 1.0, 101)[:, None] * sol.plan[0, :2]

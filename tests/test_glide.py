@@ -5,9 +5,10 @@ import json
 import numpy as np
 import pytest
 
+from controllers.pitch import PitchController
 from uuvsim.cli import main
 from uuvsim.currents import CurrentField
-from uuvsim.glide import PitchController, fly_steady_glide
+from uuvsim.glide import fly_steady_glide
 from uuvsim.hydrodynamics import SLOCUM, steady_glide
 from uuvsim.plant.mujoco import MujocoPlant
 

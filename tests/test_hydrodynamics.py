@@ -7,6 +7,7 @@ from uuvsim.hydrodynamics import (
     GRAVITY,
     RHO_SEAWATER,
     SLOCUM,
+    HullState,
     body_wrench,
     immersion,
     steady_glide,
@@ -20,13 +21,15 @@ V0 = 0.05  # m^3, displaced volume used in these checks
 def wrench(v, omega=(0, 0, 0), rudder=0.0, pump=0.0, gravity=DOWN, wet=1.0, p=SLOCUM):
     f, t = body_wrench(
         p,
-        np.atleast_2d(np.asarray(v, float)),
-        np.atleast_2d(np.asarray(omega, float)),
-        np.array([rudder]),
-        np.array([pump]),
-        gravity,
-        V0,
-        np.array([wet]),
+        HullState(
+            np.atleast_2d(np.asarray(v, float)),
+            np.atleast_2d(np.asarray(omega, float)),
+            np.array([rudder]),
+            np.array([pump]),
+            gravity,
+            V0,
+            np.array([wet]),
+        ),
     )
     return f[0], t[0]
 

@@ -5,10 +5,9 @@ import json
 import numpy as np
 import pytest
 
-from controllers.lowctrl import FleetLowctrl, GliderLowLevelController, load_gains
+from controllers.lowctrl import FleetLowctrl, GainsError, GliderLowLevelController, load_gains
 from uuvsim.agent.lowctrl import LowLevelFault
 from uuvsim.currents import CurrentField
-from uuvsim.errors import UserError
 from uuvsim.plant.mujoco import MujocoPlant
 from uuvsim.tune import heading_step, speed_step, step_figures
 from uuvsim.units import FormationUnits
@@ -344,17 +343,17 @@ def test_a_bad_gains_file_names_the_file_and_the_field(tmp_path, gains):
     data["heading"]["kp"] = -1.0
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(data))
-    with pytest.raises(UserError, match=r"bad\.json: heading\.kp"):
+    with pytest.raises(GainsError, match=r"bad\.json: heading\.kp"):
         load_gains(path)
     data["heading"]["kp"] = 1.0
     del data["speed"]
     path.write_text(json.dumps(data))
-    with pytest.raises(UserError, match=r"bad\.json: speed: Field required"):
+    with pytest.raises(GainsError, match=r"bad\.json: speed: Field required"):
         load_gains(path)
     path.write_text("{not json")
-    with pytest.raises(UserError, match="bad.json"):
+    with pytest.raises(GainsError, match="bad.json"):
         load_gains(path)
-    with pytest.raises(UserError, match="uuvsim tune"):
+    with pytest.raises(GainsError, match="uuvsim tune"):
         load_gains(tmp_path / "missing.json")
 
 

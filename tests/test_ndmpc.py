@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from controllers.ndmpc import NdmpcProblem, NdmpcSettings, slot_control
+from controllers.ndmpc import NdmpcProblem, NdmpcSettings, Situation, slot_control
 from uuvsim.kinematics import formation_step
 
 
@@ -36,7 +36,9 @@ def test_follower_behind_its_slot_speeds_up_within_bounds(settings):
     mpc = NdmpcProblem(settings)
     d_ref = np.array([1.0, -1.0, 0.0])
     leader = np.tile([0.2, 0.0, 0.0], (5, 1))
-    sol = mpc.solve(np.array([2.0, -1.0, 0.0]), d_ref, leader, u_last=np.array([0.2, 0, 0]))
+    sol = mpc.solve(
+        Situation(np.array([2.0, -1.0, 0.0]), d_ref, leader, u_last=np.array([0.2, 0, 0]))
+    )
     assert sol.success
     assert sol.plan[0, 0] > 0.2  # it catches up
     assert np.all(sol.plan >= settings.lower - 1e-8) and np.all(sol.plan <= settings.upper + 1e-8)
@@ -53,7 +55,9 @@ def test_a_vehicle_ahead_of_its_slot_brakes_no_faster_than_its_braking_bound(set
     mpc = NdmpcProblem(braking)
     d_ref = np.array([1.0, 0.0, 0.0])
     ahead = np.array([0.2, 0.0, 0.0])  # 0.8 units ahead of its slot, at 0.45
-    sol = mpc.solve(ahead, d_ref, np.tile([0.2, 0.0, 0.0], (5, 1)), u_last=np.array([0.45, 0, 0]))
+    sol = mpc.solve(
+        Situation(ahead, d_ref, np.tile([0.2, 0.0, 0.0], (5, 1)), u_last=np.array([0.45, 0, 0]))
+    )
     assert sol.success
     steps = np.diff(np.concatenate([[0.45], sol.plan[:, 0]]))
     assert steps.min() == pytest.approx(-0.1, abs=1e-6)  # it brakes as hard as it may ...
@@ -68,11 +72,13 @@ def test_22_as_printed_keeps_the_safety_distance_from_where_the_neighbour_is(set
     # a stopped vehicle dead ahead at 1.3; going straight at full speed would come within 0.8
     blocker = np.array([[1.3, 0.0, 0.0]])
     sol = mpc.solve(
-        np.array([3.0, 0.0, 0.0]),
-        np.zeros(3),
-        np.zeros((5, 3)),
-        u_last=np.array([0.3, 0, 0]),
-        neighbours=blocker,
+        Situation(
+            np.array([3.0, 0.0, 0.0]),
+            np.zeros(3),
+            np.zeros((5, 3)),
+            u_last=np.array([0.3, 0, 0]),
+            neighbours=blocker,
+        )
     )
     assert sol.success
     after = np.hypot(*(blocker[0, :2] - sol.plan[0, :2]))
@@ -93,13 +99,15 @@ def test_the_first_move_keeps_clear_of_all_the_neighbour_can_do_all_along(settin
     nb = nb[np.hypot(nb[:, 0], nb[:, 1]) > 1.0]  # clear of it now: the clamp does not bind
     moves = np.array([settings.next_move_range(rng.uniform(0, 0.5, 3) * [1, 0, 1], 1)] * len(nb))
     sol = mpc.solve(
-        np.array([2.5, 0.5, 0.0]),
-        np.zeros(3),
-        np.tile([0.2, 0.0, 0.0], (5, 1)),
-        u_last=u_last,
-        neighbours=nb,
-        neighbour_moves=moves,
-        neighbour_plans=np.zeros((len(nb), 5, 3)),
+        Situation(
+            np.array([2.5, 0.5, 0.0]),
+            np.zeros(3),
+            np.tile([0.2, 0.0, 0.0], (5, 1)),
+            u_last=u_last,
+            neighbours=nb,
+            neighbour_moves=moves,
+            neighbour_plans=np.zeros((len(nb), 5, 3)),
+        )
     )
     assert sol.success, sol.status
     own = sol.plan[0, :2]
@@ -125,13 +133,15 @@ def test_a_follower_holds_a_slot_its_safety_distance_would_forbid(settings):
     for collision, keeps_up in (("paper", False), ("reachable", True)):
         mpc = NdmpcProblem(dataclasses.replace(settings, collision=collision))
         sol = mpc.solve(
-            behind,
-            behind,
-            leader,
-            u_last=np.array([0.2, 0.0, 0.0]),
-            neighbours=behind[None],
-            neighbour_plans=leader[None],
-            neighbour_moves=moves,
+            Situation(
+                behind,
+                behind,
+                leader,
+                u_last=np.array([0.2, 0.0, 0.0]),
+                neighbours=behind[None],
+                neighbour_plans=leader[None],
+                neighbour_moves=moves,
+            )
         )
         assert sol.success
         assert (sol.plan[0, 0] > 0.15) == keeps_up, collision
@@ -142,7 +152,7 @@ def test_stability_bound_is_the_stage_cost_when_predictions_came_true(settings):
     d_ref = np.array([1.0, -1.0, 0.0])
     leader = np.tile([0.2, 0.0, 0.0], (5, 1))
     d0 = np.array([1.5, -1.2, 0.1])
-    first = hard.solve(d0, d_ref, leader)
+    first = hard.solve(Situation(d0, d_ref, leader))
     d1 = first.prediction[1]  # the world did what was predicted
     u0 = first.plan[0]
     r = hard.stability_bound(d1, d_ref, u0, np.zeros(3), first.plan, first.prediction, leader)
@@ -151,7 +161,7 @@ def test_stability_bound_is_the_stage_cost_when_predictions_came_true(settings):
     assert r == pytest.approx(stage, rel=1e-9)
     # and the shifted plan's tail meets (20) at that bound, so the hard problem is feasible
     assert hard.min_terminal_stage(d1, d_ref, leader, first.plan) <= r
-    second = hard.solve(d1, d_ref, leader, prev_plan=first.plan, u_last=u0, r_k=r)
+    second = hard.solve(Situation(d1, d_ref, leader, prev_plan=first.plan, u_last=u0, r_k=r))
     assert second.success
     assert hard.terminal_stage(second.plan, d1, d_ref, leader, first.plan) <= r + 1e-6
 
@@ -165,10 +175,10 @@ def test_a_first_move_that_cannot_keep_22_is_reported_infeasible_without_a_solve
     args = (np.array([3.0, 0.0, 0.0]), np.zeros(3), np.tile([0.3, 0.0, 0.0], (5, 1)))
     ahead, abeam = np.array([[0.7, 0.0, 0.0]]), np.array([[0.0, 0.7, 0.0]])
     assert np.hypot(*ahead[0, :2]) < moving.safety_distance
-    blocked = mpc.solve(*args, u_last=np.array([0.2, 0, 0]), neighbours=ahead)
+    blocked = mpc.solve(Situation(*args, u_last=np.array([0.2, 0, 0]), neighbours=ahead))
     assert not blocked.success and blocked.status.startswith("infeasible")
     assert blocked.solve_ms < 5.0  # the check's time, no solver's
-    free = mpc.solve(*args, u_last=np.array([0.2, 0, 0]), neighbours=abeam)
+    free = mpc.solve(Situation(*args, u_last=np.array([0.2, 0, 0]), neighbours=abeam))
     assert free.success, free.status
     assert np.hypot(*(abeam[0, :2] - free.plan[0, :2])) >= 0.7 - 1e-6
 
@@ -214,7 +224,7 @@ def test_a_follower_on_its_slot_beside_a_turning_leader_stays_there_with_the_slo
     u_slot = slot_control(leader[0], d_ref) * [1.0, 0.0, 1.0]  # no sway (second order here)
     lag = {}
     for name, mpc in (("slot", held), ("absolute", printed)):
-        sol = mpc.solve(d_ref.copy(), d_ref, leader, u_last=u_slot)
+        sol = mpc.solve(Situation(d_ref.copy(), d_ref, leader, u_last=u_slot))
         assert sol.success
         lag[name] = np.linalg.norm(sol.prediction[-1, :2] - d_ref[:2])
     # over the horizon: 0.019 units behind with (19) as printed, 0.002 (its sway is barred)

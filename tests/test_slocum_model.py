@@ -140,8 +140,8 @@ def test_sensors_read_truth():
 
 
 def test_flight_data_agrees_with_the_vehicle_state():
+    from controllers.flight_data import FLIGHT_FIELDS
     from uuvsim.currents import CurrentField
-    from uuvsim.plant.mujoco_kernels import FLIGHT_FIELDS
 
     current = CurrentField.from_config({"kind": "uniform", "u": 0.1, "v": -0.05})
     plant = MujocoPlant([("g", "slocum", 1.0, 2.0, 0.4, 20.0)], current, timestep=0.05)

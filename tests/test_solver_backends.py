@@ -5,7 +5,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from controllers.ndmpc import NdmpcProblem
+from controllers.ndmpc import NO_STABILITY_BOUND, NdmpcProblem, Situation
 from uuvsim.bench import (
     EXACT_BOUNDS,
     SAME_MINIMISER,
@@ -52,7 +52,7 @@ def test_sqp_agrees_with_ipopt_on_recorded_problems(problems):
 
 
 def test_multipliers_warm_start_returns_the_same_optimum(problems):
-    rec = next(r for r in problems if r.arguments.get("r_k") is not None)
+    rec = next(r for r in problems if r.arguments["situation"].r_k != NO_STABILITY_BOUND)
     mpc = NdmpcProblem(dataclasses.replace(rec.settings, solver="sqp"))
     args = {k: v for k, v in rec.arguments.items() if k != "multipliers"}
     cold = mpc.solve(**args)
@@ -69,10 +69,12 @@ def test_sqp_reports_a_failure_honestly():
     mpc = NdmpcProblem(settings)
     # a last applied sway of 1 with ds_max = 0 and s fixed at 0: no plan can meet (1b)
     sol = mpc.solve(
-        np.array([1.5, -1, 0]),
-        np.array([1, -1, 0]),
-        np.tile([0.2, 0, 0], (5, 1)),
-        u_last=np.array([0.2, 1.0, 0.0]),
+        Situation(
+            np.array([1.5, -1, 0]),
+            np.array([1, -1, 0]),
+            np.tile([0.2, 0, 0], (5, 1)),
+            u_last=np.array([0.2, 1.0, 0.0]),
+        )
     )
     assert not sol.success
 
@@ -94,14 +96,14 @@ def test_compare_solvers_reports_the_issue_fields(problems):
 def test_a_damaged_cache_entry_is_built_again(tmp_path, monkeypatch):
     import casadi as ca
 
-    from controllers.compiled_sqp import CompiledSqp
+    from controllers.compiled_sqp import Bounds, CompiledSqp
 
     monkeypatch.setenv("UUVSIM_CACHE", str(tmp_path))
     x, p = ca.SX.sym("x", 2), ca.SX.sym("p")
     nlp = {"x": x, "p": p, "f": (x[0] - p) ** 2 + x[1] ** 2, "g": x[0] + x[1]}
 
     def solved():
-        sqp = CompiledSqp("cache_check", nlp, [-5, -5], [5, 5], [-1], [1])
+        sqp = CompiledSqp("cache_check", nlp, Bounds([-5, -5], [5, 5], [-1], [1]))
         return sqp.compiled, sqp.solve(np.zeros(2), np.array([0.5]))
 
     compiled, first = solved()

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from uuvsim.campaign import run_campaign
+from uuvsim.campaign import Workers, run_campaign
 from uuvsim.campaign.backends import run_dask, run_local
 from uuvsim.campaign.cases import FILE_PREFIX, build_cases, run_case, split_values
 from uuvsim.campaign.faults import generate_faults, parse_fault_spec
@@ -205,7 +205,7 @@ def test_an_interrupted_sweep_resumed_gives_the_same_summary(tmp_path):
 def test_kept_logs_are_sent_back_by_the_workers(tmp_path):
     campaign = build_cases(scenario_path("paper_sect5"), seeds=2, overrides=["mission.samples=8"])
     campaign.keep_logs = True
-    rows, summary, run = run_campaign(campaign, tmp_path, workers=2, plot=False)
+    rows, summary, run = run_campaign(campaign, tmp_path, Workers(count=2), plot=False)
     assert summary["completed"] == 2 and run["cases_run"] == 2
     for row in rows:
         folder = tmp_path / "cases" / f"{row['case']:04d}"

@@ -35,7 +35,11 @@ SAME_MINIMISER = 1e-3
 
 @dataclass
 class RecordedProblem:
-    """One ND-MPC problem as an agent posed it: the settings and the arguments of ``solve``."""
+    """One ND-MPC problem as an agent posed it: the settings and the arguments of ``solve``.
+
+    ``arguments`` holds ``situation`` (a :class:`~controllers.ndmpc.Situation`), ``warm_start``
+    and ``multipliers``, copied.
+    """
 
     settings: NdmpcSettings
     arguments: dict
@@ -74,14 +78,19 @@ def recording_problems():
     problems: list[RecordedProblem] = []
     original = NdmpcProblem.solve
 
-    def solve(self, d, d_ref, leader_plan, **kwargs):
-        args = {"d": d, "d_ref": d_ref, "leader_plan": leader_plan, **kwargs}
-        copied = {k: _copied(v) for k, v in args.items()}
-        for key in ("r_k",):
-            if key in copied and copied[key] is not None:
-                copied[key] = float(copied[key])
-        problems.append(RecordedProblem(self.settings, copied, self.evasive))
-        return original(self, d, d_ref, leader_plan, **kwargs)
+    def solve(self, situation, warm_start=None, multipliers=None):
+        copied = dataclasses.replace(
+            situation,
+            **{
+                f.name: _copied(getattr(situation, f.name))
+                for f in dataclasses.fields(situation)
+                if f.name != "r_k"
+            },
+        )
+        args = {"situation": copied, "warm_start": _copied(warm_start)}
+        args["multipliers"] = _copied(multipliers)
+        problems.append(RecordedProblem(self.settings, args, self.evasive))
+        return original(self, situation, warm_start, multipliers)
 
     NdmpcProblem.solve = solve
     try:

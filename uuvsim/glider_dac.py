@@ -172,127 +172,145 @@ def _write_profile(path: Path, attrs: dict, profile: Profile) -> None:
     """One profile in the DAC's format (netCDF4 directly: its types are the format's)."""
     import netCDF4
 
-    glider, number, trajectory = profile.glider, profile.number, profile.trajectory
-    t, lat, lon, depth = profile.t, profile.lat, profile.lon, profile.depth
-
     tmp = path.with_suffix(".nc.part")
     with netCDF4.Dataset(tmp, "w", format="NETCDF4_CLASSIC") as nc:
-        nc.createDimension("time", len(t))
-        nc.createDimension("traj_strlen", len(trajectory))
-        traj = nc.createVariable("trajectory", "S1", ("traj_strlen",))
-        traj.setncatts(
-            {
-                "cf_role": "trajectory_id",
-                "comment": "A trajectory is a single deployment of a glider and may span "
-                "multiple data files.",
-                "long_name": "Trajectory/Deployment Name",
-            }
-        )
-        traj[:] = netCDF4.stringtochar(np.array([trajectory], f"S{len(trajectory)}"))
-        pressure = (
-            RHO_SEAWATER * GRAVITY * depth / 1e4
-        )  # dbar: hydrostatic in uuvsim's uniform water
-        series = {
-            "time": (t, _time_attrs("Time", "measured", "time at each sample")),
-            "lat": (lat, _position("lat", "Latitude", "latitude", "degrees_north", 90.0)),
-            "lon": (lon, _position("lon", "Longitude", "longitude", "degrees_east", 180.0)),
-            "pressure": (pressure, _ctd("Pressure", "sea_water_pressure", "dbar", 0, 2000)),
-            "depth": (depth, _ctd("Depth", "depth", "m", 0, 2000, "calculated")),
-            "temperature": (
-                None,
-                _ctd("Temperature", "sea_water_temperature", "Celsius", -5, 40),
-            ),
-            "conductivity": (
-                None,
-                _ctd("Conductivity", "sea_water_electrical_conductivity", "S m-1", 0, 10),
-            ),
-            "salinity": (
-                None,
-                _ctd("Salinity", "sea_water_practical_salinity", "1", 0, 40, "calculated"),
-            ),
-            "density": (
-                np.full(len(t), RHO_SEAWATER),
-                _ctd("Density", "sea_water_density", "kg m-3", 1015, 1040, "calculated"),
-            ),
-        }
-        for name, (values, var_attrs) in series.items():
+        nc.createDimension("time", len(profile.t))
+        nc.createDimension("traj_strlen", len(profile.trajectory))
+        _write_trajectory(nc, profile.trajectory)
+        for name, (values, var_attrs) in _series(profile).items():
             fill = {} if name == "time" else {"fill_value": FILL}
             var = nc.createVariable(name, "f8", ("time",), **fill)
             var.setncatts({**var_attrs, "ancillary_variables": f"{name}_qc"})
             var[:] = FILL if values is None else np.asarray(values, float)
             _qc(nc, name, ("time",), var_attrs["standard_name"])
-        middle = len(t) // 2
-        scalars = {
-            "profile_time": (
-                t[middle],
-                _time_attrs("Profile Center Time", "calculated", "mid-point of the profile"),
-            ),
-            "profile_lat": (
-                lat[middle],
-                _position(
-                    "profile_lat",
-                    "Profile Center Latitude",
-                    "latitude",
-                    "degrees_north",
-                    90.0,
-                    "calculated",
-                ),
-            ),
-            "profile_lon": (
-                lon[middle],
-                _position(
-                    "profile_lon",
-                    "Profile Center Longitude",
-                    "longitude",
-                    "degrees_east",
-                    180.0,
-                    "calculated",
-                ),
-            ),
-            "time_uv": (None, _time_attrs("Depth-Averaged Time", "calculated", CURRENT_NOTE)),
-            "lat_uv": (
-                None,
-                _position(
-                    "lat_uv",
-                    "Depth-Averaged Latitude",
-                    "latitude",
-                    "degrees_north",
-                    90.0,
-                    "calculated",
-                ),
-            ),
-            "lon_uv": (
-                None,
-                _position(
-                    "lon_uv",
-                    "Depth-Averaged Longitude",
-                    "longitude",
-                    "degrees_east",
-                    180.0,
-                    "calculated",
-                ),
-            ),
-            "u": (None, _current("Eastward", "eastward_sea_water_velocity")),
-            "v": (None, _current("Northward", "northward_sea_water_velocity")),
-        }
-        for name, (value, var_attrs) in scalars.items():
+        for name, (value, var_attrs) in _profile_scalars(profile).items():
             var = nc.createVariable(name, "f8", (), fill_value=FILL)
             var.setncatts({k: v for k, v in var_attrs.items() if k != "ancillary_variables"})
             var.assignValue(FILL if value is None else float(value))
             _qc(nc, name, (), var_attrs["standard_name"])
-        pid = nc.createVariable("profile_id", "i4", (), fill_value=np.int32(-999))
-        pid.setncatts(
-            {
-                "comment": "Sequential profile number within the trajectory",
-                "long_name": "Profile ID",
-                "valid_min": np.int32(1),
-                "valid_max": np.int32(2147483647),
-            }
-        )
-        pid.assignValue(np.int32(number))
-        _containers(nc, attrs, glider)
+        _write_profile_id(nc, profile.number)
+        _containers(nc, attrs, profile.glider)
         nc.setncatts(_global_attributes(attrs, profile))
     tmp.replace(path)
+
+
+def _write_trajectory(nc, trajectory: str) -> None:
+    """The deployment's name, as the DAC's character array."""
+    import netCDF4
+
+    traj = nc.createVariable("trajectory", "S1", ("traj_strlen",))
+    traj.setncatts(
+        {
+            "cf_role": "trajectory_id",
+            "comment": "A trajectory is a single deployment of a glider and may span "
+            "multiple data files.",
+            "long_name": "Trajectory/Deployment Name",
+        }
+    )
+    traj[:] = netCDF4.stringtochar(np.array([trajectory], f"S{len(trajectory)}"))
+
+
+def _series(profile: Profile) -> dict:
+    """The profile's variables along ``time``: (values or None for fill, attributes)."""
+    t, lat, lon, depth = profile.t, profile.lat, profile.lon, profile.depth
+    # dbar: hydrostatic in uuvsim's uniform water
+    pressure = RHO_SEAWATER * GRAVITY * depth / 1e4
+    return {
+        "time": (t, _time_attrs("Time", "measured", "time at each sample")),
+        "lat": (lat, _position("lat", "Latitude", "latitude", "degrees_north", 90.0)),
+        "lon": (lon, _position("lon", "Longitude", "longitude", "degrees_east", 180.0)),
+        "pressure": (pressure, _ctd("Pressure", "sea_water_pressure", "dbar", 0, 2000)),
+        "depth": (depth, _ctd("Depth", "depth", "m", 0, 2000, "calculated")),
+        "temperature": (
+            None,
+            _ctd("Temperature", "sea_water_temperature", "Celsius", -5, 40),
+        ),
+        "conductivity": (
+            None,
+            _ctd("Conductivity", "sea_water_electrical_conductivity", "S m-1", 0, 10),
+        ),
+        "salinity": (
+            None,
+            _ctd("Salinity", "sea_water_practical_salinity", "1", 0, 40, "calculated"),
+        ),
+        "density": (
+            np.full(len(t), RHO_SEAWATER),
+            _ctd("Density", "sea_water_density", "kg m-3", 1015, 1040, "calculated"),
+        ),
+    }
+
+
+def _profile_scalars(profile: Profile) -> dict:
+    """The profile's scalar variables: its centre in time and space, and the (unknown) current."""
+    t, lat, lon = profile.t, profile.lat, profile.lon
+    middle = len(t) // 2
+    return {
+        "profile_time": (
+            t[middle],
+            _time_attrs("Profile Center Time", "calculated", "mid-point of the profile"),
+        ),
+        "profile_lat": (
+            lat[middle],
+            _position(
+                "profile_lat",
+                "Profile Center Latitude",
+                "latitude",
+                "degrees_north",
+                90.0,
+                "calculated",
+            ),
+        ),
+        "profile_lon": (
+            lon[middle],
+            _position(
+                "profile_lon",
+                "Profile Center Longitude",
+                "longitude",
+                "degrees_east",
+                180.0,
+                "calculated",
+            ),
+        ),
+        "time_uv": (None, _time_attrs("Depth-Averaged Time", "calculated", CURRENT_NOTE)),
+        "lat_uv": (
+            None,
+            _position(
+                "lat_uv",
+                "Depth-Averaged Latitude",
+                "latitude",
+                "degrees_north",
+                90.0,
+                "calculated",
+            ),
+        ),
+        "lon_uv": (
+            None,
+            _position(
+                "lon_uv",
+                "Depth-Averaged Longitude",
+                "longitude",
+                "degrees_east",
+                180.0,
+                "calculated",
+            ),
+        ),
+        "u": (None, _current("Eastward", "eastward_sea_water_velocity")),
+        "v": (None, _current("Northward", "northward_sea_water_velocity")),
+    }
+
+
+def _write_profile_id(nc, number: int) -> None:
+    """The profile's sequential number within the trajectory."""
+    pid = nc.createVariable("profile_id", "i4", (), fill_value=np.int32(-999))
+    pid.setncatts(
+        {
+            "comment": "Sequential profile number within the trajectory",
+            "long_name": "Profile ID",
+            "valid_min": np.int32(1),
+            "valid_max": np.int32(2147483647),
+        }
+    )
+    pid.assignValue(np.int32(number))
 
 
 CURRENT_NOTE = "The depth-averaged current is not estimated in this simulated profile (fill value)."

@@ -30,6 +30,7 @@ buoyancy) unless said otherwise.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -243,23 +244,11 @@ def wrench_one(p, v, om, rudder, pump_volume, g, displaced_volume, wet, rho, out
         out[3 + j] = t[j] + u[j] + b[j] + k[j]
 
 
-def body_wrench(
-    p: GliderHydro,
-    v_body: np.ndarray,
-    omega_body: np.ndarray,
-    rudder: np.ndarray,
-    pump_volume: np.ndarray,
-    gravity_body: np.ndarray,
-    displaced_volume: float,
-    wet: np.ndarray,
-    rho: float = RHO_SEAWATER,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Hydrodynamic and hydrostatic wrench on ``n`` gliders, in their body frames.
+class HullState(NamedTuple):
+    """What the wrench on ``n`` gliders depends on, each row one glider, in its body frame.
 
-    Parameters
+    Attributes
     ----------
-    p : GliderHydro
-        Parameters of the glider model.
     v_body : ndarray, shape (n, 3)
         Velocity of the centre of buoyancy relative to the water [m/s].
     omega_body : ndarray, shape (n, 3)
@@ -274,6 +263,30 @@ def body_wrench(
         Displaced volume at zero pump volume [m^3].
     wet : ndarray, shape (n,)
         Immersed fraction in [0, 1]; scales buoyancy and hydrodynamic forces.
+    """
+
+    v_body: np.ndarray
+    omega_body: np.ndarray
+    rudder: np.ndarray
+    pump_volume: np.ndarray
+    gravity_body: np.ndarray
+    displaced_volume: float | np.ndarray
+    wet: np.ndarray
+
+
+def body_wrench(
+    p: GliderHydro, hull: HullState, rho: float = RHO_SEAWATER
+) -> tuple[np.ndarray, np.ndarray]:
+    """Hydrodynamic and hydrostatic wrench on ``n`` gliders, in their body frames.
+
+    The reference, in Python, of what the plant's compiled kernels compute (:func:`wrench_one`).
+
+    Parameters
+    ----------
+    p : GliderHydro
+        Parameters of the glider model.
+    hull : HullState
+        The gliders' velocities, actuators and immersion.
     rho : float
         Water density [kg/m^3].
 
@@ -282,12 +295,13 @@ def body_wrench(
     force, torque : ndarray, shape (n, 3)
         Force [N] and torque about the centre of buoyancy [N m], body frame.
     """
-    v_body, omega_body = np.asarray(v_body, float), np.asarray(omega_body, float)
+    v_body, omega_body = np.asarray(hull.v_body, float), np.asarray(hull.omega_body, float)
     n = v_body.shape[0]
     row = np.ones(n)
-    rudder, pump, wet = (np.asarray(x, float) * row for x in (rudder, pump_volume, wet))
-    volume = np.asarray(displaced_volume, float) * row
-    g = np.asarray(gravity_body, float)
+    per_glider = (hull.rudder, hull.pump_volume, hull.wet)
+    rudder, pump, wet = (np.asarray(x, float) * row for x in per_glider)
+    volume = np.asarray(hull.displaced_volume, float) * row
+    g = np.asarray(hull.gravity_body, float)
     packed, out = packed_parameters(p), np.empty((n, 6))
     for i in range(n):
         wrench_one(

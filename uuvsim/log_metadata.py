@@ -20,33 +20,28 @@ def _iso(t: datetime) -> str:
     return t.astimezone(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
 
 
-def acdd_attributes(result, metrics: dict) -> dict:
+def acdd_attributes(result) -> dict:
     """ACDD-1.3 global attributes of ``result``'s log (with the run's own facts).
 
     Parameters
     ----------
     result : uuvsim.simulation.RunResult
         The run.
-    metrics : dict
-        Its ``metrics.json`` (for the reconfigurations and the completion).
     """
-    sc = result.scenario
-    rec = result.record
+    return {
+        **_identification(result),
+        **_people(result.scenario.metadata),
+        **_coverage(result),
+        **_platform(result.scenario),
+    }
+
+
+def _identification(result) -> dict:
+    """What the file is, where it came from, and when it was made."""
+    sc, m, sample_s = result.scenario, result.record.samples, result.units.sample_s
     meta = sc.metadata
-    m = rec.samples
-    length_m, sample_s = result.units.length_m, result.units.sample_s
-    origin = (sc.mission.origin.lat, sc.mission.origin.lon)
-    lat, lon = to_lat_lon(rec.q[:m, :, 0] * length_m, rec.q[:m, :, 1] * length_m, origin)
-    depth = rec.depth[:m]
-    start = sc.mission.start_time
-    end = start + timedelta(seconds=max(m - 1, 0) * sample_s)
     now = _iso(datetime.now(UTC))
     kind = "MuJoCo gliders" if sc.plant.kind == "mujoco" else "the kinematic model of eq. (2)"
-
-    def bound(values, reduce):
-        finite = values[np.isfinite(values)]
-        return float(reduce(finite)) if finite.size else float("nan")
-
     return {
         "title": meta.title or f"uuvsim run of {sc.name}",
         "summary": meta.summary
@@ -70,6 +65,12 @@ def acdd_attributes(result, metrics: dict) -> dict:
         "date_modified": now,
         "date_issued": now,
         "date_metadata_modified": now,
+    }
+
+
+def _people(meta) -> dict:
+    """Who made the data and for which project (the scenario's ``[metadata]``)."""
+    return {
         "creator_name": meta.creator_name,
         "creator_email": meta.creator_email,
         "creator_url": meta.creator_url,
@@ -85,6 +86,25 @@ def acdd_attributes(result, metrics: dict) -> dict:
         "publisher_institution": meta.institution,
         "contributor_name": meta.creator_name,
         "contributor_role": "principalInvestigator",
+    }
+
+
+def _coverage(result) -> dict:
+    """Where and when the data lie: the flown positions and depths, the mission's times."""
+    sc, rec = result.scenario, result.record
+    m = rec.samples
+    length_m, sample_s = result.units.length_m, result.units.sample_s
+    origin = (sc.mission.origin.lat, sc.mission.origin.lon)
+    lat, lon = to_lat_lon(rec.q[:m, :, 0] * length_m, rec.q[:m, :, 1] * length_m, origin)
+    depth = rec.depth[:m]
+    start = sc.mission.start_time
+    end = start + timedelta(seconds=max(m - 1, 0) * sample_s)
+
+    def bound(values, reduce):
+        finite = values[np.isfinite(values)]
+        return float(reduce(finite)) if finite.size else float("nan")
+
+    return {
         "geospatial_bounds_crs": "EPSG:4326",
         "geospatial_bounds_vertical_crs": "EPSG:5831",
         "geospatial_lat_min": bound(lat, np.min),
@@ -102,6 +122,13 @@ def acdd_attributes(result, metrics: dict) -> dict:
         "time_coverage_end": _iso(end),
         "time_coverage_duration": f"PT{max(m - 1, 0) * sample_s:g}S",
         "time_coverage_resolution": f"PT{sample_s:g}S",
+    }
+
+
+def _platform(sc) -> dict:
+    """The vehicles and instruments simulated, and the product's version."""
+    meta = sc.metadata
+    return {
         "cdm_data_type": "Trajectory",
         "platform": "Slocum-class underwater gliders (simulated)",
         "platform_vocabulary": "NERC Vocabulary Server, L06 platform categories",

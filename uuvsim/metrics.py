@@ -71,6 +71,24 @@ def solve_time_stats(solve_ms: list[float]) -> dict:
     return {"median_ms": float(np.median(arr)), "p99_ms": float(np.percentile(arr, 99))}
 
 
+def _held_still(q, errors, leaders, v0) -> np.ndarray:
+    """(samples - 1, vehicles): held still or circling from k on while its leader moved on."""
+    move, window = STANDSTILL_MOVE, CIRCLE_SAMPLES
+    moved = np.hypot(*(q[1:, :, :2] - q[:-1, :, :2]).transpose(2, 0, 1))
+    # what each vehicle's leader moved (V0 for the main leader; none: as if it moved)
+    fleet = np.concatenate([np.hypot(*np.diff(v0, axis=0).T)[:, None], moved], axis=1)
+    lead = leaders[:-1]
+    leader_moved = np.take_along_axis(fleet, np.clip(lead, 0, None), axis=1)
+    leader_moved = np.where(lead >= 0, leader_moved, np.inf)
+    # net movement and fall of the error a sample over the window ahead (shorter at the end)
+    ahead = np.minimum(np.arange(len(q) - 1) + window, len(q) - 1)
+    span = (ahead - np.arange(len(q) - 1))[:, None]
+    net = np.hypot(*(q[ahead, :, :2] - q[:-1, :, :2]).transpose(2, 0, 1)) / span
+    closing = (errors[:-1] - errors[ahead]) / span >= move
+    held = (moved < move) | (net < move)
+    return held & (leader_moved >= move) & ~closing
+
+
 def standstill(
     q: np.ndarray,
     errors: np.ndarray,
@@ -79,19 +97,17 @@ def standstill(
     v0: np.ndarray,
     tolerance: float,
     names: list[str],
-    move: float = STANDSTILL_MOVE,
-    window: int = CIRCLE_SAMPLES,
 ) -> dict:
     """Samples in which a healthy vehicle was held still, or in circles, while its slot moved on.
 
     A vehicle stands still in sample k when it counts (healthy, with a slot), is more than
-    ``tolerance`` from its slot and moves less than ``move`` from k to k + 1 -- or less than
-    ``move`` a sample, net, over the next ``window`` samples (a glider, which cannot stop,
-    circling) -- while its leader (V0 for the main leader) moves at least ``move`` and its error
-    does not fall by ``move`` a sample over the window: what a fleet held in a deadlock by its
-    own collision constraints does. A vehicle that waits for its slot to come to it (it cannot
-    go astern) or keeps formation on a stopped leader (a faulty one, until FTC replaces it p
-    samples later) is not held still.
+    ``tolerance`` from its slot and moves less than :data:`STANDSTILL_MOVE` from k to k + 1 --
+    or less than that a sample, net, over the next :data:`CIRCLE_SAMPLES` (a glider, which
+    cannot stop, circling) -- while its leader (V0 for the main leader) moves at least that much
+    and its error does not fall by as much a sample over the window: what a fleet held in a
+    deadlock by its own collision constraints does. A vehicle that waits for its slot to come to
+    it (it cannot go astern) or keeps formation on a stopped leader (a faulty one, until FTC
+    replaces it p samples later) is not held still.
 
     Parameters
     ----------
@@ -109,10 +125,6 @@ def standstill(
         Formation tolerance.
     names : list of str
         Vehicle names.
-    move : float
-        Movement per sample below which a vehicle stands still.
-    window : int
-        Samples over which the net movement and the fall of the error are taken.
 
     Returns
     -------
@@ -128,19 +140,7 @@ def standstill(
     ...            np.zeros((4, 1), int), v0, 0.1, ["V1"])
     {'samples': 2, 'longest': 2, 'vehicles': ['V1']}
     """
-    moved = np.hypot(*(q[1:, :, :2] - q[:-1, :, :2]).transpose(2, 0, 1))
-    # what each vehicle's leader moved (V0 for the main leader; none: as if it moved)
-    fleet = np.concatenate([np.hypot(*np.diff(v0, axis=0).T)[:, None], moved], axis=1)
-    lead = leaders[:-1]
-    leader_moved = np.take_along_axis(fleet, np.clip(lead, 0, None), axis=1)
-    leader_moved = np.where(lead >= 0, leader_moved, np.inf)
-    # net movement and fall of the error a sample over the window ahead (shorter at the end)
-    ahead = np.minimum(np.arange(len(q) - 1) + window, len(q) - 1)
-    span = (ahead - np.arange(len(q) - 1))[:, None]
-    net = np.hypot(*(q[ahead, :, :2] - q[:-1, :, :2]).transpose(2, 0, 1)) / span
-    closing = (errors[:-1] - errors[ahead]) / span >= move
-    held = (moved < move) | (net < move)
-    still = counts[:-1] & (errors[:-1] > tolerance) & held & (leader_moved >= move) & ~closing
+    still = counts[:-1] & (errors[:-1] > tolerance) & _held_still(q, errors, leaders, v0)
     longest = 0
     for column in still.T:
         run = 0

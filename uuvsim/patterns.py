@@ -26,6 +26,9 @@ import math
 
 import numpy as np
 
+from controllers import ndmpc
+from uuvsim.expressions import parse_number
+
 PATTERNS = ("wedge", "line", "column", "delta")
 
 
@@ -168,8 +171,6 @@ def initial_poses(
 
 
 def _number(value, loc):
-    from uuvsim.scenario import parse_number
-
     try:
         out = parse_number(value)
     except ValueError as err:
@@ -238,8 +239,8 @@ def safety_distance_of(mpc) -> float | None:
     """The safety distance of (22) from a raw ``[mpc]`` table; None if it is not usable yet."""
     try:
         keys = ("v_min", "v_max", "s_min", "s_max")
-        speeds = [abs(_number(mpc.get(k, 0.0), ("mpc", k))) for k in keys]
-        return _number(mpc["collision_distance"], ("mpc",)) + math.sqrt(2.0) * max(speeds)
+        speeds = [_number(mpc.get(k, 0.0), ("mpc", k)) for k in keys]
+        return ndmpc.safety_distance(_number(mpc["collision_distance"], ("mpc",)), *speeds)
     except (KeyError, AttributeError, PatternError):
         return None
 

@@ -9,6 +9,7 @@ projection coordinates of the mission's grid mapping (``crs``) and as latitude a
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -114,6 +115,61 @@ class FilterJournal:
         return out
 
 
+@dataclass
+class FleetSample:
+    """One formation sample of the fleet, as :meth:`RunRecord.add` stores it.
+
+    Per vehicle, in formation units: the true pose ``q`` (n, 3), the applied control ``u`` and
+    FORMCTRL's ``setpoint`` (n, 3), the ``slot`` held (0: none), the ``leader`` followed
+    (1-based, 0: V0, -1: none), the formation ``error``, the agent's ``fault_state``
+    (:class:`~uuvsim.agent.module.AgentStatus`), the fault ``injected`` (0 none, 1
+    communication, 2 vehicle), the true ``depth`` [m]; and the main leader's A-EKF prior
+    ``estimate`` (n, 3) with the ``nees`` of its leader-follower offsets, of dimension
+    ``nees_dim``, when LOC runs.
+    """
+
+    q: np.ndarray
+    u: list
+    setpoint: list
+    slot: list
+    leader: np.ndarray
+    error: np.ndarray
+    fault_state: list
+    injected: list
+    depth: np.ndarray | None = None
+    estimate: np.ndarray | None = None
+    nees: float = np.nan
+    nees_dim: int = 0
+
+
+# yaw of the paper's convention: from east (the rest orientation), positive nose to port
+_YAW = {"standard_name": "platform_yaw_fore_port"}
+_POSITION = {"grid_mapping": "crs"}
+
+
+class _Columns:
+    """Attributes of the (sample, vehicle) variables, cut to the first ``samples`` samples."""
+
+    def __init__(self, samples: int):
+        self.m = samples
+
+    def var(self, data, units, long_name, kind="physicalMeasurement", **extra):
+        """A variable over (sample, vehicle) with CF units, long name and ACDD content type."""
+        attrs = {"units": units, "long_name": long_name, "coverage_content_type": kind}
+        return (("sample", "vehicle"), data[: self.m], {**attrs, **extra})
+
+    def flags(self, data, long_name, meanings):
+        """A flag variable: values 0, 1, ... named by the space-separated ``meanings``."""
+        return self.var(
+            data,
+            "1",
+            long_name,
+            "auxiliaryInformation",
+            flag_values=np.arange(len(meanings.split()), dtype=data.dtype),
+            flag_meanings=meanings,
+        )
+
+
 class RunRecord:
     """Arrays of a run, filled sample by sample (formation units inside, SI in the log)."""
 
@@ -159,31 +215,16 @@ class RunRecord:
             self.loc.add(k, agent, inputs)
         self.loc.main[k] = 0 if main is None else main + 1
 
-    def add(
-        self,
-        k: int,
-        q,
-        u,
-        setpoint,
-        slot,
-        leader,
-        error,
-        fault_state,
-        injected,
-        depth=None,
-        estimate=None,
-        nees=np.nan,
-        nees_dim=0,
-    ) -> None:
+    def add(self, k: int, sample: FleetSample) -> None:
         """Store sample ``k``."""
-        self.q[k], self.u[k], self.setpoint[k] = q, u, setpoint
-        self.slot[k], self.leader[k], self.error[k] = slot, leader, error
-        self.fault_state[k], self.injected[k] = fault_state, injected
-        if depth is not None:
-            self.depth[k] = depth
-        if estimate is not None:
-            self.estimate[k] = estimate
-        self.nees[k], self.nees_dim[k] = nees, nees_dim
+        self.q[k], self.u[k], self.setpoint[k] = sample.q, sample.u, sample.setpoint
+        self.slot[k], self.leader[k], self.error[k] = sample.slot, sample.leader, sample.error
+        self.fault_state[k], self.injected[k] = sample.fault_state, sample.injected
+        if sample.depth is not None:
+            self.depth[k] = sample.depth
+        if sample.estimate is not None:
+            self.estimate[k] = sample.estimate
+        self.nees[k], self.nees_dim[k] = sample.nees, sample.nees_dim
         self.samples = k + 1
 
     def add_readings(self, k: int, readings) -> None:
@@ -225,34 +266,172 @@ class RunRecord:
         """
         import xarray as xr
 
-        from uuvsim.geo import grid_mapping, to_lat_lon
+        from uuvsim.geo import grid_mapping
 
         start = start or datetime(2025, 6, 1, tzinfo=UTC)
+        col = _Columns(self.samples)
+        extra = self._network_variables(length_m)
+        data = {
+            **self._position_variables(col, length_m),
+            **self._control_variables(col, length_m, sample_s),
+            **self._navigation_variables(col, length_m),
+            "crs": ((), np.int32(0), grid_mapping(origin)),
+            "vehicle_name": (
+                "vehicle",
+                np.array(self.names, dtype=object),
+                {"long_name": "vehicle name", "coverage_content_type": "referenceInformation"},
+            ),
+            **extra,
+        }
+        coords = self._coordinates(col, length_m, sample_s, origin, start, others=bool(extra))
+        global_attrs = {
+            "Conventions": "CF-1.8, ACDD-1.3",
+            "length_unit_m": length_m,
+            "sample_time_s": sample_s,
+            "complete": int(self.samples == self.capacity),
+            **{k: (json.dumps(v) if isinstance(v, dict | list) else v) for k, v in attrs.items()},
+        }
+        return xr.Dataset(data, coords=coords, attrs=global_attrs)
+
+    def _position_variables(self, col: _Columns, length_m: float) -> dict:
+        """Where each vehicle was and where it headed."""
         m = self.samples
-        sample = np.arange(m, dtype=np.int32)
-        per = ("sample", "vehicle")
-        lin = length_m / sample_s
-        lat, lon = to_lat_lon(self.q[:m, :, 0] * length_m, self.q[:m, :, 1] * length_m, origin)
         # heading as compass people read it: degrees clockwise from north
         compass = np.mod(90.0 - np.degrees(self.q[:m, :, 2]), 360.0)
+        return {
+            "x": col.var(
+                self.q[..., 0] * length_m,
+                "m",
+                "true easting from the mission origin",
+                standard_name="projection_x_coordinate",
+                **_POSITION,
+            ),
+            "y": col.var(
+                self.q[..., 1] * length_m,
+                "m",
+                "true northing from the mission origin",
+                standard_name="projection_y_coordinate",
+                **_POSITION,
+            ),
+            "theta": col.var(
+                self.q[..., 2], "rad", "true heading, from east, counter-clockwise", **_YAW
+            ),
+            "heading": col.var(
+                compass,
+                "degree",
+                "true heading, clockwise from north",
+                standard_name="platform_orientation",
+            ),
+        }
 
-        def var(data, units, long_name, kind="physicalMeasurement", **extra):
-            attrs = {"units": units, "long_name": long_name, "coverage_content_type": kind}
-            return (per, data[:m], {**attrs, **extra})
+    def _control_variables(self, col: _Columns, length_m: float, sample_s: float) -> dict:
+        """What each vehicle applied and was told, its formation error, fault state and depth."""
+        lin = length_m / sample_s
+        return {
+            "v": col.var(
+                self.u[..., 0] * lin,
+                "m s-1",
+                "applied surge speed",
+                standard_name="platform_speed_wrt_sea_water",
+            ),
+            "s": col.var(
+                self.u[..., 1] * lin,
+                "m s-1",
+                "applied sway speed, positive to port",
+                standard_name="platform_sway_rate_port",
+            ),
+            "w": col.var(
+                self.u[..., 2] / sample_s,
+                "rad s-1",
+                "applied yaw rate, positive to port (counter-clockwise)",
+                standard_name="platform_yaw_rate_fore_port",
+            ),
+            "v_setpoint": col.var(
+                self.setpoint[..., 0] * lin,
+                "m s-1",
+                "FORMCTRL surge setpoint",
+                "modelResult",
+                standard_name="platform_speed_wrt_sea_water",
+            ),
+            "w_setpoint": col.var(
+                self.setpoint[..., 2] / sample_s,
+                "rad s-1",
+                "FORMCTRL yaw-rate setpoint, positive to port",
+                "modelResult",
+                standard_name="platform_yaw_rate_fore_port",
+            ),
+            "formation_error": col.var(
+                self.error * length_m,
+                "m",
+                "distance from the desired position relative to the leader",
+                "modelResult",
+            ),
+            "fault_state": col.flags(self.fault_state, "agent state", FAULT_STATE_FLAGS),
+            "fault_injected": col.flags(
+                self.injected, "fault injected by the scenario", "none communication vehicle"
+            ),
+            "depth": col.var(
+                self.depth,
+                "m",
+                "true depth",
+                "coordinate",
+                standard_name="depth",
+                positive="down",
+            ),
+        }
 
-        def flags(data, long_name, meanings):
-            return var(
-                data,
-                "1",
-                long_name,
-                "auxiliaryInformation",
-                flag_values=np.arange(len(meanings.split()), dtype=data.dtype),
-                flag_meanings=meanings,
-            )
+    def _navigation_variables(self, col: _Columns, length_m: float) -> dict:
+        """The main leader's A-EKF estimate and what each vehicle's sensors gave."""
+        return {
+            "x_est": col.var(
+                self.estimate[..., 0] * length_m,
+                "m",
+                "A-EKF estimate of easting",
+                "modelResult",
+                **_POSITION,
+            ),
+            "y_est": col.var(
+                self.estimate[..., 1] * length_m,
+                "m",
+                "A-EKF estimate of northing",
+                "modelResult",
+                **_POSITION,
+            ),
+            "theta_est": col.var(
+                self.estimate[..., 2], "rad", "A-EKF estimate of heading", "modelResult", **_YAW
+            ),
+            "meas_heading": col.var(self.meas_heading, "rad", "AHRS heading measured", **_YAW),
+            "meas_depth": col.var(
+                self.meas_depth, "m", "depth measured", standard_name="depth", positive="down"
+            ),
+            "meas_range": col.var(
+                self.meas_range * length_m, "m", "horizontal acoustic range to range_to"
+            ),
+            "meas_gps_x": col.var(
+                self.meas_gps[..., 0] * length_m,
+                "m",
+                "GPS easting fix",
+                **_POSITION,
+            ),
+            "meas_gps_y": col.var(
+                self.meas_gps[..., 1] * length_m,
+                "m",
+                "GPS northing fix",
+                **_POSITION,
+            ),
+            # the filter's motion input: the movement of k-1 -> k as dead-reckoned at k
+            "dr_forward": col.var(
+                self.meas_moved[..., 0] * length_m, "m", "dead-reckoned forward movement"
+            ),
+            "dr_lateral": col.var(
+                self.meas_moved[..., 1] * length_m, "m", "dead-reckoned lateral movement"
+            ),
+            "dr_turn": col.var(self.meas_moved[..., 2], "rad", "dead-reckoned heading change"),
+        }
 
-        position = {"grid_mapping": "crs"}
-        # yaw of the paper's convention: from east (the rest orientation), positive nose to port
-        yaw = {"standard_name": "platform_yaw_fore_port"}
+    def _network_variables(self, length_m: float) -> dict:
+        """Ranges to every vehicle and the LOC filters' journal, when the run kept them."""
+        m = self.samples
         extra = {}
         if self.meas_range_all is not None:
             extra["meas_range_all"] = (
@@ -266,218 +445,88 @@ class RunRecord:
             )
         if self.loc is not None:
             extra.update(self.loc.variables(m, length_m))
-        ds = xr.Dataset(
-            {
-                "x": var(
-                    self.q[..., 0] * length_m,
-                    "m",
-                    "true easting from the mission origin",
-                    standard_name="projection_x_coordinate",
-                    **position,
-                ),
-                "y": var(
-                    self.q[..., 1] * length_m,
-                    "m",
-                    "true northing from the mission origin",
-                    standard_name="projection_y_coordinate",
-                    **position,
-                ),
-                "theta": var(
-                    self.q[..., 2], "rad", "true heading, from east, counter-clockwise", **yaw
-                ),
-                "heading": var(
-                    compass,
-                    "degree",
-                    "true heading, clockwise from north",
-                    standard_name="platform_orientation",
-                ),
-                "v": var(
-                    self.u[..., 0] * lin,
-                    "m s-1",
-                    "applied surge speed",
-                    standard_name="platform_speed_wrt_sea_water",
-                ),
-                "s": var(
-                    self.u[..., 1] * lin,
-                    "m s-1",
-                    "applied sway speed, positive to port",
-                    standard_name="platform_sway_rate_port",
-                ),
-                "w": var(
-                    self.u[..., 2] / sample_s,
-                    "rad s-1",
-                    "applied yaw rate, positive to port (counter-clockwise)",
-                    standard_name="platform_yaw_rate_fore_port",
-                ),
-                "v_setpoint": var(
-                    self.setpoint[..., 0] * lin,
-                    "m s-1",
-                    "FORMCTRL surge setpoint",
-                    "modelResult",
-                    standard_name="platform_speed_wrt_sea_water",
-                ),
-                "w_setpoint": var(
-                    self.setpoint[..., 2] / sample_s,
-                    "rad s-1",
-                    "FORMCTRL yaw-rate setpoint, positive to port",
-                    "modelResult",
-                    standard_name="platform_yaw_rate_fore_port",
-                ),
-                "formation_error": var(
-                    self.error * length_m,
-                    "m",
-                    "distance from the desired position relative to the leader",
-                    "modelResult",
-                ),
-                "fault_state": flags(self.fault_state, "agent state", FAULT_STATE_FLAGS),
-                "fault_injected": flags(
-                    self.injected, "fault injected by the scenario", "none communication vehicle"
-                ),
-                "depth": var(
-                    self.depth,
-                    "m",
-                    "true depth",
-                    "coordinate",
-                    standard_name="depth",
-                    positive="down",
-                ),
-                "x_est": var(
-                    self.estimate[..., 0] * length_m,
-                    "m",
-                    "A-EKF estimate of easting",
-                    "modelResult",
-                    **position,
-                ),
-                "y_est": var(
-                    self.estimate[..., 1] * length_m,
-                    "m",
-                    "A-EKF estimate of northing",
-                    "modelResult",
-                    **position,
-                ),
-                "theta_est": var(
-                    self.estimate[..., 2], "rad", "A-EKF estimate of heading", "modelResult", **yaw
-                ),
-                "meas_heading": var(self.meas_heading, "rad", "AHRS heading measured", **yaw),
-                "meas_depth": var(
-                    self.meas_depth, "m", "depth measured", standard_name="depth", positive="down"
-                ),
-                "meas_range": var(
-                    self.meas_range * length_m, "m", "horizontal acoustic range to range_to"
-                ),
-                "meas_gps_x": var(
-                    self.meas_gps[..., 0] * length_m,
-                    "m",
-                    "GPS easting fix",
-                    **position,
-                ),
-                "meas_gps_y": var(
-                    self.meas_gps[..., 1] * length_m,
-                    "m",
-                    "GPS northing fix",
-                    **position,
-                ),
-                # the filter's motion input: the movement of k-1 -> k as dead-reckoned at k
-                "dr_forward": var(
-                    self.meas_moved[..., 0] * length_m, "m", "dead-reckoned forward movement"
-                ),
-                "dr_lateral": var(
-                    self.meas_moved[..., 1] * length_m, "m", "dead-reckoned lateral movement"
-                ),
-                "dr_turn": var(self.meas_moved[..., 2], "rad", "dead-reckoned heading change"),
-                "crs": ((), np.int32(0), grid_mapping(origin)),
-                "vehicle_name": (
-                    "vehicle",
-                    np.array(self.names, dtype=object),
-                    {"long_name": "vehicle name", "coverage_content_type": "referenceInformation"},
-                ),
-                **extra,
-            },
-            coords={
-                # which slot, leader and ranged vehicle each sample belongs to: labels, not data
-                "slot": var(
-                    self.slot, "1", "formation slot held (0: none)", "auxiliaryInformation"
-                ),
-                "leader": var(
-                    self.leader,
-                    "1",
-                    "vehicle followed (1-based; 0: virtual vehicle V0; -1: none)",
-                    "auxiliaryInformation",
-                ),
-                "range_to": var(
-                    self.range_to,
-                    "1",
-                    "vehicle ranged to (1-based; 0: none)",
-                    "auxiliaryInformation",
-                ),
-                "latitude": var(
-                    lat, "degrees_north", "true latitude", "coordinate", standard_name="latitude"
-                ),
-                "longitude": var(
-                    lon, "degrees_east", "true longitude", "coordinate", standard_name="longitude"
-                ),
-                "sample": (
-                    "sample",
-                    sample,
-                    {"long_name": "formation sample k", "coverage_content_type": "coordinate"},
-                ),
-                "nees": ("sample", self.nees[:m], _info("NEES of the leader-follower offsets")),
-                "v0_x": ("sample", self.v0[:m, 0] * length_m, _info("V0 easting", "m")),
-                "v0_y": ("sample", self.v0[:m, 1] * length_m, _info("V0 northing", "m")),
-                "v0_theta": (
-                    "sample",
-                    self.v0[:m, 2],
-                    _info("V0 heading, from east, counter-clockwise", "rad"),
-                ),
-                "v0_delay": (
-                    "sample",
-                    self.v0_delay[:m] * sample_s,
-                    _info("how far V0 is behind its fixed schedule", "s"),
-                ),
-                "vehicle": (
-                    "vehicle",
-                    np.arange(1, len(self.names) + 1, dtype=np.int32),
-                    {
-                        "long_name": "vehicle number (1-based)",
-                        "coverage_content_type": "coordinate",
-                    },
-                ),
-                **(
-                    {
-                        "other": (
-                            "other",
-                            np.arange(1, len(self.names) + 1, dtype=np.int32),
-                            {"long_name": "vehicle number ranged to (1-based)"},
-                        )
-                    }
-                    if "meas_range_all" in extra or self.loc is not None
-                    else {}
-                ),
-                "time": (
-                    "sample",
-                    sample * float(sample_s),
-                    {
-                        "units": f"seconds since {start.astimezone(UTC):%Y-%m-%dT%H:%M:%SZ}",
-                        "standard_name": "time",
-                        "long_name": "time of the formation sample",
-                        "calendar": "standard",
-                        "axis": "T",
-                        "coverage_content_type": "coordinate",
-                    },
-                ),
-            },
-            attrs={
-                "Conventions": "CF-1.8, ACDD-1.3",
-                "length_unit_m": length_m,
-                "sample_time_s": sample_s,
-                "complete": int(self.samples == self.capacity),
-                **{
-                    k: (json.dumps(v) if isinstance(v, dict | list) else v)
-                    for k, v in attrs.items()
+        return extra
+
+    def _coordinates(self, col, length_m, sample_s, origin, start, others: bool) -> dict:
+        """Sample, time, vehicle numbers, latitude and longitude, and the per-sample labels."""
+        from uuvsim.geo import to_lat_lon
+
+        m = self.samples
+        sample = np.arange(m, dtype=np.int32)
+        lat, lon = to_lat_lon(self.q[:m, :, 0] * length_m, self.q[:m, :, 1] * length_m, origin)
+        return {
+            # which slot, leader and ranged vehicle each sample belongs to: labels, not data
+            "slot": col.var(
+                self.slot, "1", "formation slot held (0: none)", "auxiliaryInformation"
+            ),
+            "leader": col.var(
+                self.leader,
+                "1",
+                "vehicle followed (1-based; 0: virtual vehicle V0; -1: none)",
+                "auxiliaryInformation",
+            ),
+            "range_to": col.var(
+                self.range_to,
+                "1",
+                "vehicle ranged to (1-based; 0: none)",
+                "auxiliaryInformation",
+            ),
+            "latitude": col.var(
+                lat, "degrees_north", "true latitude", "coordinate", standard_name="latitude"
+            ),
+            "longitude": col.var(
+                lon, "degrees_east", "true longitude", "coordinate", standard_name="longitude"
+            ),
+            "sample": (
+                "sample",
+                sample,
+                {"long_name": "formation sample k", "coverage_content_type": "coordinate"},
+            ),
+            "nees": ("sample", self.nees[:m], _info("NEES of the leader-follower offsets")),
+            "v0_x": ("sample", self.v0[:m, 0] * length_m, _info("V0 easting", "m")),
+            "v0_y": ("sample", self.v0[:m, 1] * length_m, _info("V0 northing", "m")),
+            "v0_theta": (
+                "sample",
+                self.v0[:m, 2],
+                _info("V0 heading, from east, counter-clockwise", "rad"),
+            ),
+            "v0_delay": (
+                "sample",
+                self.v0_delay[:m] * sample_s,
+                _info("how far V0 is behind its fixed schedule", "s"),
+            ),
+            "vehicle": (
+                "vehicle",
+                np.arange(1, len(self.names) + 1, dtype=np.int32),
+                {
+                    "long_name": "vehicle number (1-based)",
+                    "coverage_content_type": "coordinate",
                 },
-            },
-        )
-        return ds
+            ),
+            **(
+                {
+                    "other": (
+                        "other",
+                        np.arange(1, len(self.names) + 1, dtype=np.int32),
+                        {"long_name": "vehicle number ranged to (1-based)"},
+                    )
+                }
+                if others
+                else {}
+            ),
+            "time": (
+                "sample",
+                sample * float(sample_s),
+                {
+                    "units": f"seconds since {start.astimezone(UTC):%Y-%m-%dT%H:%M:%SZ}",
+                    "standard_name": "time",
+                    "long_name": "time of the formation sample",
+                    "calendar": "standard",
+                    "axis": "T",
+                    "coverage_content_type": "coordinate",
+                },
+            ),
+        }
 
     def write_netcdf(self, path: Path, length_m: float, sample_s: float, attrs: dict, **where):
         """Write the log to ``path`` (through a temporary file, so a crash leaves no half file).

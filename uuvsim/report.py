@@ -66,48 +66,6 @@ def compute_metrics(result: RunResult) -> dict:
     names = sc.vehicle_names
     tol = sc.formation.tolerance
     errors, mask = rec.error[:m], settling_mask(result)
-    faults = []
-    for spec in result.injector.specs:
-        entry = spec.as_dict(names)
-        entry["reconfigured"] = any(
-            r.vehicle == spec.vehicle and r.k >= spec.start and _cause(result, r) == spec.name
-            for r in result.reconfigurations
-        )
-        faults.append(entry)
-    reconfigs = []
-    disturbances = _disturbances(result)
-    for r in result.reconfigurations:
-        mats = graph_matrices(result.plan.tree, r.assignment, len(names)).as_lists()
-        reconfigs.append(
-            {
-                "k": r.k,
-                "cause": _cause(result, r),
-                "kind": r.kind,
-                "vehicle": names[r.vehicle - 1],
-                "slots": {str(s): (names[v - 1] if v else None) for s, v in r.assignment.items()},
-                **mats,
-                "agreed": r.agreed,
-                "settling_samples": settling_samples(errors, mask, r.k, tol),
-                "undisturbed_samples": min([k for k in disturbances if k > r.k] + [m]) - r.k,
-            }
-        )
-    recoveries = []
-    for spec in result.injector.specs:
-        recovers = spec.recoverable and spec.duration is not None
-        if spec.kind == "vehicle" and recovers and spec.start + spec.duration < m:
-            k_rec = spec.start + spec.duration
-            own = np.zeros_like(mask)
-            own[:, spec.vehicle - 1] = mask[:, spec.vehicle - 1]
-            recoveries.append(
-                {
-                    "fault": spec.name,
-                    "vehicle": names[spec.vehicle - 1],
-                    "k": k_rec,
-                    "settling_samples": settling_samples(errors, own, k_rec, tol),
-                }
-            )
-    stats = [a.formctrl.stats for a in result.agents]
-    solve_ms = [t for s in stats for t in s.solve_ms]
     return {
         "scenario": sc.name,
         "plant": sc.plant.kind,
@@ -135,19 +93,11 @@ def compute_metrics(result: RunResult) -> dict:
         "standstill": standstill(
             rec.q[:m], errors, healthy_mask(result), rec.leader[:m], v0_track(result), tol, names
         ),
-        "faults": faults,
-        "reconfigurations": reconfigs,
-        "recoveries": recoveries,
+        "faults": _fault_entries(result),
+        "reconfigurations": _reconfiguration_entries(result, errors, mask),
+        "recoveries": _recovery_entries(result, errors, mask),
         "drops": [{"k": d.k, "vehicle": names[d.vehicle - 1]} for d in result.drops],
-        "mpc": {
-            "solves": sum(s.solves for s in stats),
-            "failures": sum(s.failures for s in stats),
-            "fallbacks": sum(s.fallbacks for s in stats),
-            "evasions": sum(s.evasions for s in stats),
-            "deadlock_breaks": sum(s.deadlock_breaks for s in stats),
-            "stability_relaxed": sum(s.stability_relaxed for s in stats),
-            **solve_time_stats(solve_ms),
-        },
+        "mpc": _mpc_counters(result),
         "lan": result.lan.summary(int(m)),
         "localization": localization_metrics(result),
         "formation_error": formation_error_metrics(result),
@@ -156,6 +106,81 @@ def compute_metrics(result: RunResult) -> dict:
             "wan_contacts": len(result.wan.position_reports) if result.wan else 0,
             "tasks_delivered": sorted((result.wan.delivered if result.wan else {}).items()),
         },
+    }
+
+
+def _fault_entries(result: RunResult) -> list[dict]:
+    """Each injected fault, and whether FTC reconfigured for it."""
+    names = result.scenario.vehicle_names
+    faults = []
+    for spec in result.injector.specs:
+        entry = spec.as_dict(names)
+        entry["reconfigured"] = any(
+            r.vehicle == spec.vehicle and r.k >= spec.start and _cause(result, r) == spec.name
+            for r in result.reconfigurations
+        )
+        faults.append(entry)
+    return faults
+
+
+def _reconfiguration_entries(result: RunResult, errors, mask) -> list[dict]:
+    """Each reconfiguration: cause, new slots, the graph matrices and how long re-forming took."""
+    names, m = result.scenario.vehicle_names, result.record.samples
+    tol = result.scenario.formation.tolerance
+    disturbances = _disturbances(result)
+    reconfigs = []
+    for r in result.reconfigurations:
+        mats = graph_matrices(result.plan.tree, r.assignment, len(names)).as_lists()
+        reconfigs.append(
+            {
+                "k": r.k,
+                "cause": _cause(result, r),
+                "kind": r.kind,
+                "vehicle": names[r.vehicle - 1],
+                "slots": {str(s): (names[v - 1] if v else None) for s, v in r.assignment.items()},
+                **mats,
+                "agreed": r.agreed,
+                "settling_samples": settling_samples(errors, mask, r.k, tol),
+                "undisturbed_samples": min([k for k in disturbances if k > r.k] + [m]) - r.k,
+            }
+        )
+    return reconfigs
+
+
+def _recovery_entries(result: RunResult, errors, mask) -> list[dict]:
+    """Each recovered vehicle fault, and how long the vehicle took to regain its slot."""
+    names, m = result.scenario.vehicle_names, result.record.samples
+    tol = result.scenario.formation.tolerance
+    recoveries = []
+    for spec in result.injector.specs:
+        recovers = spec.recoverable and spec.duration is not None
+        if spec.kind == "vehicle" and recovers and spec.start + spec.duration < m:
+            k_rec = spec.start + spec.duration
+            own = np.zeros_like(mask)
+            own[:, spec.vehicle - 1] = mask[:, spec.vehicle - 1]
+            recoveries.append(
+                {
+                    "fault": spec.name,
+                    "vehicle": names[spec.vehicle - 1],
+                    "k": k_rec,
+                    "settling_samples": settling_samples(errors, own, k_rec, tol),
+                }
+            )
+    return recoveries
+
+
+def _mpc_counters(result: RunResult) -> dict:
+    """FORMCTRL's solver counters summed over the fleet, and its solve times."""
+    stats = [a.formctrl.stats for a in result.agents]
+    solve_ms = [t for s in stats for t in s.solve_ms]
+    return {
+        "solves": sum(s.solves for s in stats),
+        "failures": sum(s.failures for s in stats),
+        "fallbacks": sum(s.fallbacks for s in stats),
+        "evasions": sum(s.evasions for s in stats),
+        "deadlock_breaks": sum(s.deadlock_breaks for s in stats),
+        "stability_relaxed": sum(s.stability_relaxed for s in stats),
+        **solve_time_stats(solve_ms),
     }
 
 
@@ -255,7 +280,7 @@ def write_outputs(result: RunResult, out_dir: Path, plot: bool = True) -> dict:
     metrics = compute_metrics(result)
     sc = result.scenario
     attrs = {
-        **acdd_attributes(result, metrics),
+        **acdd_attributes(result),
         "scenario": sc.name,
         "seed": sc.seed,
         "reconfigurations": metrics["reconfigurations"],

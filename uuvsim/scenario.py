@@ -16,9 +16,7 @@ False
 
 from __future__ import annotations
 
-import ast
 import math
-import operator
 import tomllib
 from datetime import UTC, datetime
 from pathlib import Path
@@ -36,47 +34,12 @@ from pydantic import (
 
 from uuvsim.currents import CurrentConfig
 from uuvsim.errors import ScenarioError, UserError
+from uuvsim.expressions import parse_number
 from uuvsim.formation import FormationTree, Slot
+from uuvsim.patterns import PatternError, expand_scenario_data, safety_distance_of
 from uuvsim.resources import data_dir, vehicle_models
 
 DEFAULT_SCENARIO = "paper_sect5"
-
-_OPS = {
-    ast.Add: operator.add,
-    ast.Sub: operator.sub,
-    ast.Mult: operator.mul,
-    ast.Div: operator.truediv,
-    ast.Pow: operator.pow,
-    ast.USub: operator.neg,
-    ast.UAdd: operator.pos,
-}
-
-
-def _evaluate(node: ast.AST) -> float:
-    if isinstance(node, ast.Constant) and isinstance(node.value, int | float):
-        return float(node.value)
-    if isinstance(node, ast.Name) and node.id == "pi":
-        return math.pi
-    if isinstance(node, ast.BinOp) and type(node.op) in _OPS:
-        return _OPS[type(node.op)](_evaluate(node.left), _evaluate(node.right))
-    if isinstance(node, ast.UnaryOp) and type(node.op) in _OPS:
-        return _OPS[type(node.op)](_evaluate(node.operand))
-    raise ValueError
-
-
-def parse_number(value: Any) -> Any:
-    """Turn ``"2*pi/9"`` and the like into a float; leave other values to the type check."""
-    if isinstance(value, str):
-        try:
-            return _evaluate(ast.parse(value, mode="eval").body)
-        except (SyntaxError, ValueError, ZeroDivisionError):
-            raise ValueError(
-                f"expected a number or an expression of pi such as 'pi/3', got {value!r}"
-            ) from None
-    if isinstance(value, bool):
-        raise ValueError(f"expected a number, got {value!r}")
-    return value
-
 
 Number = Annotated[float, BeforeValidator(parse_number)]
 Pose = Annotated[tuple[Number, Number, Number], Field(description="x, y, theta")]
@@ -455,8 +418,6 @@ class Scenario(_Section):
     @classmethod
     def _expand_patterns(cls, data):
         # formation.pattern -> slots and [fleet] -> vehicles (uuvsim.patterns), before validation
-        from uuvsim.patterns import PatternError, expand_scenario_data, safety_distance_of
-
         if not isinstance(data, dict):
             return data
         try:
@@ -521,8 +482,6 @@ class Scenario(_Section):
                     f'got {gap:.3f} (allow = ["close_start"] to start so on purpose)',
                 )
         if "close_slots" not in self.allow:
-            from uuvsim.patterns import safety_distance_of
-
             safety = safety_distance_of(self.mpc.model_dump())
             poses = self.formation.tree().positions()
             ids = sorted(poses)

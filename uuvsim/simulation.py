@@ -44,7 +44,7 @@ from uuvsim.kinematics import displacement
 from uuvsim.lan import Lan
 from uuvsim.mission import VirtualLeader
 from uuvsim.plant.kinematic import KinematicPlant
-from uuvsim.record import RunRecord
+from uuvsim.record import FleetSample, RunRecord
 from uuvsim.sensors import PerfectSensors, VehicleSensors
 from uuvsim.supervisor import MissionPlan, Supervisor
 from uuvsim.units import FormationUnits
@@ -217,9 +217,7 @@ class Simulation:
             Agent(
                 index=i + 1,
                 n_vehicles=n,
-                tree=self.plan.tree,
-                assignment=self.plan.assignment,
-                virtual_leader=self.plan.virtual_leader,
+                mission=self.plan,
                 config=config,
                 lowctrl=lowctrls[i],
                 surface=SurfaceFunction(
@@ -283,11 +281,9 @@ class Simulation:
         return Localization(
             index,
             len(sc.vehicles),
-            mode == "aekf",
             settings,
             briefing,
             sc.localization.initial_sigma_m / self.units.length_m,
-            delay=1,
             guard_threshold=sc.localization.guard_threshold,
             guard_samples=sc.localization.guard_samples,
             drift=SurfaceDrift() if sc.localization.current_from_fixes else None,
@@ -397,19 +393,22 @@ class Simulation:
         self._agree(k, outputs, self._reconfigs, self._drops)
         self._mirror_mission_updates(k)
         err, lead = self.formation_errors(k, q)
-        self.record.add(
-            k,
-            q,
-            [o.applied for o in outputs],
-            [o.setpoint for o in outputs],
-            [slot_of(self.assignment, i + 1) or 0 for i in range(n)],
-            lead,
-            err,
-            [int(a.status) for a in self.agents],
-            self._injected(k),
-            sample.depths,
-            *self._localization_record(q, lead),
+        estimate, nees, nees_dim = self._localization_record(q, lead)
+        fleet = FleetSample(
+            q=q,
+            u=[o.applied for o in outputs],
+            setpoint=[o.setpoint for o in outputs],
+            slot=[slot_of(self.assignment, i + 1) or 0 for i in range(n)],
+            leader=lead,
+            error=err,
+            fault_state=[int(a.status) for a in self.agents],
+            injected=self._injected(k),
+            depth=sample.depths,
+            estimate=estimate,
+            nees=nees,
+            nees_dim=nees_dim,
         )
+        self.record.add(k, fleet)
         self.record.add_readings(k, sample.readings)
         self._journal(k)
         v0 = self.flown_v0

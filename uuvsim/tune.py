@@ -48,9 +48,9 @@ from controllers.lowctrl import (
     SpeedGains,
     save_gains,
 )
+from controllers.pitch import PitchController
 from uuvsim.currents import CurrentField
 from uuvsim.errors import UserError
-from uuvsim.glide import PitchController
 from uuvsim.plant.mujoco import MODELS, MujocoPlant
 from uuvsim.tune_targets import MAX_LINEAR_OVERSHOOT as MAX_LINEAR_OVERSHOOT
 from uuvsim.tune_targets import MAX_NONLINEAR_OVERSHOOT as MAX_NONLINEAR_OVERSHOOT
@@ -254,7 +254,7 @@ def linearise(t: Trim, dt: float = LOWCTRL_DT) -> ct.StateSpace:
 
 
 def pitch_pid(gains: PitchGains, dt: float = LOWCTRL_DT) -> ct.TransferFunction:
-    """The pitch PID of :class:`~uuvsim.glide.PitchController` as battery = K(z) pitch.
+    """The pitch PID of :class:`~controllers.pitch.PitchController` as battery = K(z) pitch.
 
     With the pitch target fixed, the controller's battery command is
     kp y + ki dt sum(y) + kd (y[k] - y[k-1]) / dt (the signs of its error cancel).
@@ -590,6 +590,51 @@ def tune(
     stage = stage or (lambda words: None)
     targets = targets or DesignTargets()
     stage("trimming the glider in steady dive and climb on MuJoCo")
+    dive, models, heading_ch, speed_ch = _linearised_channels(vehicle, dt)
+    k_h = dive.horizontal_speed / np.sqrt(TRIM_PUMP_CC)
+    ff_slope = 2 * dive.horizontal_speed / k_h**2  # d/dv of (v / k_h)^2 at the trim, cc/(m/s)
+    turn_gain = float(np.real(heading_ch["dive"][1].dcgain()))  # yaw rate per rudder, 1/s
+
+    stage("designing the speed loop on the linearised glider")
+    speed_found = _speed_candidates(speed_ch, ff_slope, dt, speed_grid, targets)
+    if not speed_found:
+        raise UserError(f"tune {vehicle}: no speed PI meets {targets}; relax the targets")
+    sp = speed_found[0]
+    speed_gains = SpeedGains(
+        kp=sp["kp"], ki=sp["ki"], reference_tau=sp["tau"], k_horizontal=float(k_h),
+        min_pump_cc=MIN_PUMP_CC, max_pump_cc=MAX_PUMP_CC,
+    )  # fmt: skip
+
+    stage("designing the heading loop")
+    heading_found = _heading_candidates(heading_ch, dt, heading_grid, targets)
+    stage("checking the heading candidates with 30 deg steps on MuJoCo")
+    if not heading_found:
+        raise UserError(f"tune {vehicle}: no heading PID meets {targets}; relax the targets")
+    design = (vehicle, dt, turn_gain, dive.speed, speed_gains)
+    chosen, nonlinear = _first_nonlinear_pass(heading_found[:12], design, targets)
+    gains = _gains(vehicle, dt, chosen, turn_gain, dive.speed, speed_gains)
+    heading = Loop(
+        chosen["gm"], chosen["pm"], chosen["wc"], chosen["figures"], nonlinear[2],
+        chosen["response"], nonlinear[:2],
+    )  # fmt: skip
+    stage("checking the speed loop with a step on MuJoCo")
+    t, y, _ = speed_step(gains, vehicle=vehicle)
+    speed = Loop(
+        sp["gm"], sp["pm"], sp["wc"], sp["figures"],
+        step_figures(t, y, SPEED_STEP, SPEED_SETTLING), sp["response"], (t, y),
+    )  # fmt: skip
+    loops = _open_loops(gains, heading_ch, speed_ch, dt)
+    record = _design_record(heading, speed, targets, dive)
+    gains = gains.model_copy(update={"design": record})
+    return TuneResult(gains=gains, heading=heading, speed=speed, models=models, loops=loops)
+
+
+def _linearised_channels(vehicle: str, dt: float):
+    """The glider trimmed and linearised in dive and climb, and its heading and speed channels.
+
+    Returns the dive's trim, the linear models, per direction the (heading, yaw rate) per
+    rudder transfer functions and the speed per pump magnitude.
+    """
     trims = {d: trim(vehicle, d) for d in ("dive", "climb")}
     models = {d: linearise(t, dt) for d, t in trims.items()}
     closed = {d: close_pitch_loop(m) for d, m in models.items()}
@@ -601,74 +646,41 @@ def tune(
     speed_ch = {
         d: (-1.0 if d == "dive" else 1.0) * _siso(c, "speed", "pump") for d, c in closed.items()
     }
-    dive = trims["dive"]
-    k_h = dive.horizontal_speed / np.sqrt(TRIM_PUMP_CC)
-    ff_slope = 2 * dive.horizontal_speed / k_h**2  # d/dv of (v / k_h)^2 at the trim, cc/(m/s)
-    turn_gain = float(np.real(heading_ch["dive"][1].dcgain()))  # yaw rate per rudder, 1/s
+    return trims["dive"], models, heading_ch, speed_ch
 
-    stage("designing the speed loop on the linearised glider")
-    speed_found = _speed_candidates(speed_ch, ff_slope, dt, speed_grid, targets)
-    if not speed_found:
-        raise UserError(f"tune {vehicle}: no speed PI meets {targets}; relax the targets")
-    sp = speed_found[0]
-    speed_gains = SpeedGains(
-        kp=sp["kp"],
-        ki=sp["ki"],
-        reference_tau=sp["tau"],
-        k_horizontal=float(k_h),
-        min_pump_cc=MIN_PUMP_CC,
-        max_pump_cc=MAX_PUMP_CC,
-    )
 
-    stage("designing the heading loop")
-    heading_found = _heading_candidates(heading_ch, dt, heading_grid, targets)
-    stage("checking the heading candidates with 30 deg steps on MuJoCo")
-    if not heading_found:
-        raise UserError(f"tune {vehicle}: no heading PID meets {targets}; relax the targets")
-    chosen, nonlinear = None, None
-    for cand in heading_found[:12]:
-        gains = _gains(vehicle, dt, cand, turn_gain, dive.speed, speed_gains)
-        t, y = heading_step(gains, vehicle=vehicle)
-        figures = step_figures(t, y, HEADING_STEP_DEG)
-        if figures.overshoot <= targets.nonlinear_overshoot_pct and np.isfinite(
-            figures.settling_time
-        ):
-            chosen, nonlinear = cand, (t, y, figures)
-            break
-    if chosen is None:
-        raise UserError(
-            f"tune {vehicle}: no heading PID keeps the nonlinear 30 deg step within "
-            f"{targets.nonlinear_overshoot_pct} % overshoot"
-        )
-    gains = _gains(vehicle, dt, chosen, turn_gain, dive.speed, speed_gains)
-    heading = Loop(
-        chosen["gm"],
-        chosen["pm"],
-        chosen["wc"],
-        chosen["figures"],
-        nonlinear[2],
-        chosen["response"],
-        nonlinear[:2],
-    )
-    stage("checking the speed loop with a step on MuJoCo")
-    t, y, _ = speed_step(gains, vehicle=vehicle)
-    speed = Loop(
-        sp["gm"],
-        sp["pm"],
-        sp["wc"],
-        sp["figures"],
-        step_figures(t, y, SPEED_STEP, SPEED_SETTLING),
-        sp["response"],
-        (t, y),
-    )
+def _open_loops(gains: Gains, heading_ch: dict, speed_ch: dict, dt: float) -> dict:
+    """The open loops (controller times plant) of heading and speed, in dive and climb."""
     loops = {}
     for d in ("dive", "climb"):
         p_psi, p_r = heading_ch[d]
         loops[("heading", d)] = _pi(gains.heading.kp, gains.heading.ki, dt) * p_psi + (
             gains.heading.kd * p_r
         )
-        loops[("speed", d)] = _pi(speed_gains.kp, speed_gains.ki, dt) * speed_ch[d]
-    design = {
+        loops[("speed", d)] = _pi(gains.speed.kp, gains.speed.ki, dt) * speed_ch[d]
+    return loops
+
+
+def _first_nonlinear_pass(candidates: list, design: tuple, targets: DesignTargets):
+    """The first heading candidate whose 30 deg step on MuJoCo settles within the overshoot."""
+    vehicle = design[0]
+    for cand in candidates:
+        gains = _gains(vehicle, design[1], cand, *design[2:])
+        t, y = heading_step(gains, vehicle=vehicle)
+        figures = step_figures(t, y, HEADING_STEP_DEG)
+        if figures.overshoot <= targets.nonlinear_overshoot_pct and np.isfinite(
+            figures.settling_time
+        ):
+            return cand, (t, y, figures)
+    raise UserError(
+        f"tune {vehicle}: no heading PID keeps the nonlinear 30 deg step within "
+        f"{targets.nonlinear_overshoot_pct} % overshoot"
+    )
+
+
+def _design_record(heading: Loop, speed: Loop, targets: DesignTargets, dive) -> dict:
+    """What the gains file keeps of the design: margins, targets and the trim designed at."""
+    return {
         "heading": _record(heading, "deg"),
         "speed": _record(speed, "m/s"),
         "targets": asdict(targets),
@@ -679,8 +691,6 @@ def tune(
             "horizontal_speed_m_s": dive.horizontal_speed,
         },
     }
-    gains = gains.model_copy(update={"design": design})
-    return TuneResult(gains=gains, heading=heading, speed=speed, models=models, loops=loops)
 
 
 def _gains(vehicle, dt, cand, turn_gain, design_speed, speed_gains) -> Gains:

@@ -28,7 +28,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from controllers.ndmpc import NO_STABILITY_BOUND, NdmpcProblem, NdmpcSettings, NdmpcSolution
+from controllers.ndmpc import (
+    NO_STABILITY_BOUND,
+    NdmpcProblem,
+    NdmpcSettings,
+    NdmpcSolution,
+    Situation,
+)
 
 STABILITY_SLACK_TOL = 1e-6  # slack above which the soft stability constraint counts as relaxed
 CLEARANCE_TOL = 1e-6  # a plan falling this short of the keep distance (squared) runs into one
@@ -145,11 +151,21 @@ class FormationController:
                 d, d_ref, self.u_last, self.u_before_last, self.plan, self._prediction, leader_plan
             )
         self._context = context
-        known = self._known(neighbours, neighbour_plans, neighbour_trust, neighbour_moves)
-        sol = self._solve(d, d_ref, leader_plan, r_k, known)
+        situation = Situation(
+            d,
+            d_ref,
+            leader_plan,
+            prev_plan=self.plan,
+            u_last=self.u_last,
+            neighbours=neighbours,
+            neighbour_plans=neighbour_plans,
+            neighbour_trust=neighbour_trust,
+            neighbour_moves=neighbour_moves,
+        )
+        sol = self._solve(situation, r_k)
         self.stats.solves += 1
         if self.evasive is not None and not sol.success:
-            sol = self._evade(d, d_ref, leader_plan, known)
+            sol = self._evade(situation)
         if sol.success and np.all(np.isfinite(sol.plan)):
             self.plan, self._prediction, self._stable_ok = sol.plan, sol.prediction, True
             return sol.plan[0].copy(), sol.plan.copy()
@@ -166,32 +182,21 @@ class FormationController:
         self._prediction = None
         return self.plan[0].copy(), self.plan.copy()
 
-    def _known(self, neighbours, neighbour_plans, neighbour_trust, neighbour_moves) -> dict:
-        """What every solve of this sample is given besides the displacements."""
-        return dict(
-            prev_plan=self.plan,
-            u_last=self.u_last,
-            neighbours=neighbours,
-            neighbour_plans=neighbour_plans,
-            neighbour_trust=neighbour_trust,
-            neighbour_moves=neighbour_moves,
-        )
-
-    def _solve(self, d, d_ref, leader_plan, r_k, kwargs: dict) -> NdmpcSolution:
+    def _solve(self, situation: Situation, r_k: float) -> NdmpcSolution:
         # soft (20): the problem with its penalty; otherwise the relaxed optimum first (if it
         # already meets a hard (20) it is the constrained optimum too)
         soft = self.mode == "soft" and r_k != NO_STABILITY_BOUND
         problem = self.constrained if soft else self.relaxed
-        if soft:
-            kwargs = {**kwargs, "r_k": r_k}
-        sol = self._warm_solve(problem, d, d_ref, leader_plan, **kwargs)
+        posed = dataclasses.replace(situation, r_k=r_k) if soft else situation
+        sol = self._warm_solve(problem, posed)
         elapsed = sol.solve_ms
+        d, d_ref, leader_plan = situation.d, situation.d_ref, situation.leader_plan
         starts = self._plain_starts(d, d_ref)
         stuck = self._stuck(d, d_ref)
         if stuck or sol.clearance_violation > CLEARANCE_TOL:
             # held still, or a plan that runs into a neighbour: the other ways round it too
             starts += [self._turning_guess(-1.0), self._turning_guess(1.0)]
-        sol, extra = self._multistart(problem, sol, starts, d, d_ref, leader_plan, kwargs, stuck)
+        sol, extra = self._multistart(problem, sol, starts, posed, stuck)
         if extra:
             self._duals[id(problem)] = sol.multipliers  # those of the plan kept
             elapsed += extra
@@ -209,7 +214,7 @@ class FormationController:
                 hard = None
                 if feasible:
                     hard = self.constrained.solve(
-                        d, d_ref, leader_plan, r_k=r_k, warm_start=sol.plan, **kwargs
+                        dataclasses.replace(situation, r_k=r_k), warm_start=sol.plan
                     )
                     elapsed += hard.solve_ms
                 if hard is not None and hard.success:
@@ -219,7 +224,7 @@ class FormationController:
         self.stats.solve_ms.append(elapsed)
         return sol
 
-    def _evade(self, d, d_ref, leader_plan, kwargs: dict):
+    def _evade(self, situation: Situation):
         """Solve the evasive problem, for a sample where the ND-MPC found no plan.
 
         From the shifted plan first; if that fails, from plans that turn away to either side
@@ -227,25 +232,27 @@ class FormationController:
         if that fails too (a neighbour with a known plan too close to keep d from), with no
         neighbour's plan trusted: the least approach on the first move alone.
         """
-        sol = self.evasive.solve(d, d_ref, leader_plan, **kwargs)
+        sol = self.evasive.solve(situation)
         if sol.status.startswith("infeasible"):  # from the bounds: no first move to look for
             return sol
         self.stats.evasions += 1
         elapsed = sol.solve_ms
-        neighbours, trusted = kwargs["neighbours"], kwargs["neighbour_trust"]
+        neighbours, trusted = situation.neighbours, situation.neighbour_trust
         untrusted = None if neighbours is None else np.zeros(len(neighbours))
         for side, trust in ((-1.0, trusted), (1.0, trusted), (1.0, untrusted)):
             if sol.success:
                 break
-            start = {"warm_start": self._turning_guess(side), "neighbour_trust": trust}
-            sol = self.evasive.solve(d, d_ref, leader_plan, **{**kwargs, **start})
+            sol = self.evasive.solve(
+                dataclasses.replace(situation, neighbour_trust=trust),
+                warm_start=self._turning_guess(side),
+            )
             elapsed += sol.solve_ms
         self.stats.solve_ms[-1] += elapsed
         return sol
 
-    def _warm_solve(self, problem: NdmpcProblem, *args, **kwargs) -> NdmpcSolution:
+    def _warm_solve(self, problem: NdmpcProblem, situation: Situation) -> NdmpcSolution:
         """Solve from the shifted plan and this problem's multipliers of the last sample."""
-        sol = problem.solve(*args, multipliers=self._duals.get(id(problem)), **kwargs)
+        sol = problem.solve(situation, multipliers=self._duals.get(id(problem)))
         self._duals[id(problem)] = sol.multipliers
         return sol
 
@@ -262,7 +269,7 @@ class FormationController:
             starts.insert(0, self._braking_plan())
         return starts
 
-    def _multistart(self, problem, sol, starts, d, d_ref, leader_plan, kwargs, every=False):
+    def _multistart(self, problem, sol, starts, situation: Situation, every=False):
         """Solve again from other starts where they promise a clearly cheaper plan.
 
         From ``every`` start for a vehicle stopped far from its slot.
@@ -277,12 +284,12 @@ class FormationController:
         """
         elapsed = 0.0
         t0 = time.perf_counter()
-        merit = problem.merits(starts, d, d_ref, leader_plan, **kwargs)
+        merit = problem.merits(starts, situation)
         elapsed += 1e3 * (time.perf_counter() - t0)
         for i in np.argsort(merit):
             if sol.success and merit[i] >= MULTISTART_GAIN * sol.cost and not every:
                 break
-            other = problem.solve(d, d_ref, leader_plan, warm_start=starts[i], **kwargs)
+            other = problem.solve(situation, warm_start=starts[i])
             elapsed += other.solve_ms
             if other.success and (not sol.success or other.cost < MULTISTART_GAIN * sol.cost):
                 sol = other

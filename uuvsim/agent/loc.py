@@ -45,16 +45,13 @@ class Localization:
     ----------
     index, n_vehicles : int
         This vehicle (1-based) and the fleet size.
-    adaptive : bool
-        A-EKF (True) or the plain EKF with fixed Q and R (False).
     settings : AekfSettings
-        The filter's settings.
+        The filter's settings (``settings.adaptive``: the A-EKF, or the plain EKF with fixed Q
+        and R).
     initial : ndarray (n, 3)
         The fleet's poses from the GPS fixes before the dive (the Supervisor's briefing).
     initial_sigma : float
         Their standard deviation, formation units.
-    delay : int
-        Samples from a broadcast to its use.
     guard_threshold : float
         Divergence guard threshold, formation units.
     guard_samples : int
@@ -68,11 +65,9 @@ class Localization:
         self,
         index: int,
         n_vehicles: int,
-        adaptive: bool,
         settings: AekfSettings,
         initial: np.ndarray,
         initial_sigma: float,
-        delay: int = 1,
         guard_threshold: float = 0.5,
         guard_samples: int = 5,
         drift: SurfaceDrift | None = None,
@@ -80,8 +75,6 @@ class Localization:
         self.index = index
         self.n = n_vehicles
         self.settings = settings
-        self.adaptive = adaptive
-        self.delay = delay
         self.initial_sigma = initial_sigma
         self.filter: AdaptiveEkf | None = None
         self.drift = drift

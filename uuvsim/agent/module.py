@@ -27,7 +27,6 @@ from uuvsim.agent.surface import SurfaceFunction
 from uuvsim.agent.vfault import VehicleFaultDetector
 from uuvsim.formation import (
     VIRTUAL_LEADER,
-    FormationTree,
     desired_displacement,
     effective_leader,
     slot_of,
@@ -42,8 +41,8 @@ from uuvsim.messages import (
     MissionUpdate,
     Prediction,
 )
-from uuvsim.mission import VirtualLeader
 from uuvsim.sensors import Readings
+from uuvsim.supervisor import MissionPlan
 
 TASK_LEAD_SAMPLES = 3  # a TASK change relayed at k takes effect at k + this, on every vehicle
 #: Weight of the clearance from a neighbour's path when its plan is stale, relative to a fresh
@@ -185,12 +184,9 @@ class Agent:
         The vehicle's sequence number (1-based), also its priority for rule 2.
     n_vehicles : int
         Fleet size.
-    tree : FormationTree
-        The formation shape (from the Supervisor's TASK).
-    assignment : dict
-        Initial slot -> vehicle.
-    virtual_leader : VirtualLeader
-        V0's path (from the mission); the agent keeps its own copy.
+    mission : MissionPlan
+        The Supervisor's briefing (TASK, sent by COM): the formation shape, the initial slot ->
+        vehicle assignment and V0's path, of which the agent keeps its own copies.
     config : AgentConfig
         FORMCTRL's settings, the LAN delay, ESCAPE, the WAN.
     lowctrl : object
@@ -205,9 +201,7 @@ class Agent:
         self,
         index: int,
         n_vehicles: int,
-        tree: FormationTree,
-        assignment: dict[int, int | None],
-        virtual_leader: VirtualLeader,
+        mission: MissionPlan,
         config: AgentConfig,
         lowctrl,
         surface: SurfaceFunction,
@@ -215,9 +209,9 @@ class Agent:
     ):
         self.index = index
         self.n = n_vehicles
-        self.tree = tree
-        self.assignment = dict(assignment)
-        self.v0 = copy.deepcopy(virtual_leader)
+        self.tree = mission.tree
+        self.assignment = dict(mission.assignment)
+        self.v0 = copy.deepcopy(mission.virtual_leader)
         self.config = config
         self.p = config.mpc.horizon
         self.formctrl = FormationController(config.mpc, config.problems)

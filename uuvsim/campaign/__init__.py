@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 
 from uuvsim.campaign.backends import run_dask, run_local
@@ -22,15 +23,32 @@ from uuvsim.campaign.store import CampaignStore
 from uuvsim.campaign.summary import summarize, write_results
 from uuvsim.errors import UserError
 
-__all__ = ["Campaign", "build_cases", "parse_grid", "run_campaign"]
+__all__ = ["Campaign", "Workers", "build_cases", "parse_grid", "run_campaign"]
+
+
+@dataclass(frozen=True)
+class Workers:
+    """Where a campaign's cases run.
+
+    Parameters
+    ----------
+    backend : {"local", "dask"}
+        A local process pool, or Dask.
+    count : int, optional
+        Worker processes of the local pool or the ``LocalCluster`` (default: one per CPU).
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://host:port``); none: a ``LocalCluster``.
+    """
+
+    backend: str = "local"
+    count: int | None = None
+    scheduler: str | None = None
 
 
 def run_campaign(
     campaign: Campaign,
     out: str | Path,
-    backend: str = "local",
-    workers: int | None = None,
-    scheduler: str | None = None,
+    workers: Workers | None = None,
     resume: bool = False,
     plot: bool = True,
     started: Callable[[int, int], None] | None = None,
@@ -44,12 +62,8 @@ def run_campaign(
         From :func:`~uuvsim.campaign.cases.build_cases`.
     out : str or Path
         The campaign's folder (:class:`~uuvsim.campaign.store.CampaignStore`).
-    backend : {"local", "dask"}
-        A local process pool, or Dask.
-    workers : int, optional
-        Worker processes of the local pool or the ``LocalCluster`` (default: one per CPU).
-    scheduler : str, optional
-        Address of a running Dask scheduler (``tcp://host:port``); none: a ``LocalCluster``.
+    workers : Workers, optional
+        Where the cases run (default: a local process pool, one worker per CPU).
     resume : bool
         Continue the campaign already in ``out``, running only the cases it lacks.
     plot : bool
@@ -68,6 +82,7 @@ def run_campaign(
     run : dict
         This run's entry in ``campaign.json`` (backend, wall time, cases per minute).
     """
+    workers = workers or Workers()
     store = CampaignStore(Path(out), campaign, resume=resume)
     done = store.done()
     todo = [c for c in campaign.cases if c.index not in done]
@@ -83,12 +98,16 @@ def run_campaign(
             progress()
 
     t0 = time.perf_counter()
-    if todo and backend == "dask":
-        run_dask(campaign, todo, scheduler, workers, on_row)
+    if todo and workers.backend == "dask":
+        run_dask(campaign, todo, workers.scheduler, workers.count, on_row)
     elif todo:
-        run_local(campaign, todo, workers, on_row)
+        run_local(campaign, todo, workers.count, on_row)
     run = store.record_run(
-        backend, workers, len(todo), time.perf_counter() - t0, max(peak_mb, default=None)
+        workers.backend,
+        workers.count,
+        len(todo),
+        time.perf_counter() - t0,
+        max(peak_mb, default=None),
     )
     stored = store.done()  # the rows as stored: the same whether run at once or resumed
     missing = [c.index for c in campaign.cases if c.index not in stored]

@@ -61,7 +61,7 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     """Run the command; exit status 3 if any case ended in an error (the others are kept)."""
-    from uuvsim.campaign import build_cases, parse_grid, run_campaign
+    from uuvsim.campaign import Workers, build_cases, parse_grid, run_campaign
     from uuvsim.campaign.faults import parse_fault_spec
     from uuvsim.campaign.fleets import parse_fleet_spec
     from uuvsim.campaign.store import check_folder
@@ -110,9 +110,7 @@ def run(args) -> int:
         rows, summary, run_info = run_campaign(
             campaign,
             out,
-            backend=args.backend,
-            workers=args.workers,
-            scheduler=args.scheduler,
+            Workers(args.backend, args.workers, args.scheduler),
             resume=bool(args.resume),
             plot=not args.no_plot,
             started=started,

@@ -64,7 +64,7 @@ def make(
     if control == "lowctrl" and not mujoco:
         raise UserError(
             f"{scenario.source}: plant.kind: control='lowctrl' needs \"mujoco\" (the kinematic "
-            "plant has no actuators), got \"kinematic\""
+            'plant has no actuators), got "kinematic"'
         )
     names = scenario.vehicle_names
     chosen = list(names) if vehicles is None else list(vehicles)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import gymnasium
 
-from uuvsim.envs.adapters import Episodes
+from uuvsim.envs.episodes import Episodes
 
 
 class FleetGymEnv(gymnasium.Env):
@@ -12,7 +12,7 @@ class FleetGymEnv(gymnasium.Env):
 
     Parameters
     ----------
-    episodes : uuvsim.envs.adapters.Episodes
+    episodes : uuvsim.envs.episodes.Episodes
         The dm_env environment of one controlled vehicle, and its seed.
     """
 
@@ -21,9 +21,7 @@ class FleetGymEnv(gymnasium.Env):
     def __init__(self, episodes: Episodes):
         self.episodes = episodes
         (self.vehicle,) = episodes.names
-        self.observation_space, self.action_space = episodes.spaces(
-            self.vehicle, gymnasium.spaces
-        )
+        self.observation_space, self.action_space = episodes.spaces(self.vehicle, gymnasium.spaces)
 
     def reset(self, *, seed=None, options=None):
         """Start the episode of ``seed`` (default the last one's seed) from its beginning."""

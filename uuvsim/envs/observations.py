@@ -135,7 +135,7 @@ def observation_spec(observation: dict[str, np.ndarray]) -> OrderedDict:
     out = OrderedDict()
     for key, value in observation.items():
         field = key.split("/", 1)[1]
-        doc = FIELDS.get(field) or f"MuJoCo's reading of MJCF sensor {field[len(SENSOR_PREFIX):]}"
+        doc = FIELDS.get(field) or f"MuJoCo's reading of MJCF sensor {field[len(SENSOR_PREFIX) :]}"
         out[key] = specs.Array(np.shape(value), np.asarray(value).dtype, name=f"{key}: {doc}")
     return out
 

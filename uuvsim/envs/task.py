@@ -49,9 +49,7 @@ class FleetTask(control.Task):
         sim = mission.sim
         self.names = [sim.names[i] for i in self.vehicles]
         mpc = sim.plan.mpc
-        self._formctrl = FormctrlActions(
-            self.names, mpc, sim.units.length_m, sim.units.sample_s
-        )
+        self._formctrl = FormctrlActions(self.names, mpc, sim.units.length_m, sim.units.sample_s)
         if mission.level == "formctrl":
             self.actions = self._formctrl
         else:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import gymnasium
 from pettingzoo import ParallelEnv
 
-from uuvsim.envs.adapters import Episodes
+from uuvsim.envs.episodes import Episodes
 
 
 class FleetParallelEnv(ParallelEnv):
@@ -13,7 +13,7 @@ class FleetParallelEnv(ParallelEnv):
 
     Parameters
     ----------
-    episodes : uuvsim.envs.adapters.Episodes
+    episodes : uuvsim.envs.episodes.Episodes
         The dm_env environment of the controlled vehicles, and its seed.
     """
 

@@ -37,10 +37,11 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from controllers.flight_data import FLIGHT_FIELDS
 from uuvsim.currents import CurrentField
 from uuvsim.errors import SimulationError, UserError
 from uuvsim.hydrodynamics import RHO_SEAWATER, SLOCUM, GliderHydro, packed_parameters
-from uuvsim.plant import mujoco_kernels
+from uuvsim.plant import mujoco_flight, mujoco_kernels
 from uuvsim.plant.base import Plant
 from uuvsim.resources import data_dir
 
@@ -309,8 +310,8 @@ class MujocoPlant(Plant):
         self.time = self.data.time
         self._integrate_water_track(dt)
 
-    def fly(self, kernel, ticks: int, dt: float, controller: tuple, commands: np.ndarray) -> bool:
-        """Fly ``ticks`` samples of a compiled controller, ``dt`` seconds each, in one call.
+    def fly(self, ticks: int, dt: float, controller: tuple, commands: np.ndarray) -> bool:
+        """Fly ``ticks`` samples of the fleet's LOWCTRL, ``dt`` seconds each, in one call.
 
         What ``set_commands`` then ``advance(dt)``, ``ticks`` times over, does, to the bit, when
         the current is steady and varies with depth only (compiled code reads it as a table);
@@ -318,16 +319,13 @@ class MujocoPlant(Plant):
 
         Parameters
         ----------
-        kernel : numba dispatcher
-            The compiled flight, :func:`controllers.lowctrl_flight.fly`: it is called as
-            ``kernel(ticks, dt, t_target, time, hold, *controller, <the plant's arrays>)`` and
-            returns ``(done, status, vehicle, t_target)``.
         ticks : int
             Controller samples.
         dt : float
             Controller sample time [s].
         controller : tuple
-            The controller's own arrays, as the kernel takes them.
+            The arrays of :class:`controllers.lowctrl.FleetLowctrl` (states, gains, flight
+            data, commands), as :func:`uuvsim.plant.mujoco_flight.fly` takes them.
         commands : ndarray (n, 3)
             Which of them the kernel writes the commands to (for the error message).
 
@@ -350,7 +348,7 @@ class MujocoPlant(Plant):
         tracking = self._track_xy is not None
         track_xy = self._track_xy if tracking else np.empty((0, 2))
         track_velocity = self._track_velocity if tracking else np.empty((0, 2))
-        done, status, vehicle, self._t_target = kernel(
+        done, status, vehicle, self._t_target = mujoco_flight.fly(
             int(ticks), float(dt), self._t_target, d.time, self._hold_steps(), *controller,
             mujoco_kernels.MJ_STEP_ADDRESS, m._address, d._address, self._warnings,
             self._unstable, self._lo, self._hi, self._battery_q,
@@ -509,11 +507,11 @@ class MujocoPlant(Plant):
         Returns
         -------
         ndarray
-            The entries of :data:`~uuvsim.plant.mujoco_kernels.FLIGHT_FIELDS`, as in
+            The entries of :data:`~controllers.flight_data.FLIGHT_FIELDS`, as in
             :meth:`vehicle_state`.
         """
         if out is None:
-            out = np.empty(len(mujoco_kernels.FLIGHT_FIELDS))
+            out = np.empty(len(FLIGHT_FIELDS))
         d = self.data
         mujoco_kernels.flight_data(
             d.qpos, d.qvel, self._qadr[i], self._dadr[i], self._rudder_q[i], self._battery_q[i],

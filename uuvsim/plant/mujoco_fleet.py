@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from controllers.lowctrl import GliderLowLevelController, load_gains
+from controllers.lowctrl import GainsError, GliderLowLevelController, load_gains
 from uuvsim.currents import CurrentField
-from uuvsim.errors import ScenarioError
+from uuvsim.errors import ScenarioError, UserError
 from uuvsim.plant.mujoco import MODELS, MujocoPlant, VehicleSpec
 from uuvsim.units import FormationUnits
 
@@ -72,13 +72,13 @@ def build_mujoco(scenario, units: FormationUnits):
     plant = MujocoPlant(specs, current, timestep=p.timestep_s, seabed_depth=p.seabed_depth_m)
     gains = {}
     if p.gains is not None:
-        shared = load_gains(Path(p.gains))
+        shared = _checked_gains(Path(p.gains))
     lowctrl = []
     for i, v in enumerate(sc.vehicles):
         if p.gains is not None:
             g = shared
         else:
-            g = gains.setdefault(v.model, load_gains(vehicle=v.model))
+            g = gains.setdefault(v.model, _checked_gains(vehicle=v.model))
         lowctrl.append(
             GliderLowLevelController(
                 plant,
@@ -91,3 +91,11 @@ def build_mujoco(scenario, units: FormationUnits):
             )
         )
     return plant, lowctrl, float(p.lowctrl_dt_s)
+
+
+def _checked_gains(path: Path | None = None, vehicle: str = "slocum"):
+    """:func:`controllers.lowctrl.load_gains`, a bad file reported as the user's error."""
+    try:
+        return load_gains(path, vehicle)
+    except GainsError as err:
+        raise UserError(str(err)) from None

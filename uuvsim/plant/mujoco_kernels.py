@@ -22,7 +22,7 @@ ends the process with MuJoCo's message instead of raising ``mujoco.FatalError``,
 *warnings* are printed by MuJoCo (and appended to ``MUJOCO_LOG.TXT`` in the working folder); the
 plant checks the warning counters after every stretch and stops on an instability.
 The kernels' Numba cache is dropped when :mod:`uuvsim.hydrodynamics`, whose code they compile
-in, changes (:mod:`uuvsim.compiled`).
+in, changes (:mod:`controllers.numba_cache`).
 """
 
 from __future__ import annotations
@@ -36,8 +36,8 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
+from controllers.numba_cache import drop_stale
 from uuvsim import hydrodynamics
-from uuvsim.compiled import drop_stale
 from uuvsim.hydrodynamics import wet_fraction, wrench_one
 
 CC = 1e-6  # m^3 per cubic centimetre
@@ -213,20 +213,13 @@ def rotations(qpos, qadr):
     return pos, rot
 
 
-#: Entries of :func:`flight_data`, in order.
-FLIGHT_FIELDS = (
-    "depth", "pitch", "heading", "yaw_rate", "speed_through_water",
-    "water_x", "water_y", "water_z", "ground_x", "ground_y",
-    "current_x", "current_y", "rudder", "battery", "pump_cc",
-)  # fmt: skip
-
-
 @njit(cache=True)
 def flight_data(qpos, qvel, a, d, rudder_q, battery_q, current, pump_cc, out):
     """What LOWCTRL flies on, of the vehicle at qpos address ``a`` and dof address ``d``.
 
-    Written to ``out`` in the order of :data:`FLIGHT_FIELDS` (SI units, angles in rad, depth
-    positive down; velocities world frame, "water" relative to the ``current`` (east, north)).
+    Written to ``out`` in LOWCTRL's order, :data:`controllers.flight_data.FLIGHT_FIELDS` (SI
+    units, angles in rad, depth positive down; velocities world frame, "water" relative to the
+    ``current`` (east, north)).
     """
     rot = np.empty((3, 3))
     _rotation_into(qpos, a, rot)

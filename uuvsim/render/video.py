@@ -517,28 +517,18 @@ def render_result(result, path, options: RenderOptions | None = None, progress=N
     """
     options = (options or RenderOptions()).validated()
     rec, units = result.record, result.units
-    m = rec.samples
-    if m < 1:
+    if rec.samples < 1:
         raise RenderError("the run has no samples to render")
-    duration = (m - 1) * units.sample_s
+    duration = (rec.samples - 1) * units.sample_s
     sps = options.seconds_per_second or max(duration, units.sample_s) / DEFAULT_VIDEO_S
     n_frames = frame_count(duration, options.fps, sps)
     if progress is not None:
         progress(("total", n_frames))
-    scale = display_scale(units, options)
-    depth = _depth_track(rec, m, options.cruise_depth_m)
-    spacing = formation_spacing(result.plan.tree, scale)
-    q = rec.q[:m].copy()
-    q[..., :2] *= scale
-    xy = q[..., :2].reshape(-1, 2)
-    area = np.array([np.nanmin(xy, axis=0), np.nanmax(xy, axis=0)])
-    fleet = PlacedFleet(rec.names, float(np.nanmax(depth)) + SEABED_BELOW_M, area, spacing)
-    pitch = _pitch_track(q, depth, units.sample_s)
-    w_max = float(getattr(result.plan.mpc, "w_max", np.pi / 3))
-    rudder = np.clip(np.nan_to_num(rec.u[:m, :, 2]) / w_max, -1, 1) * MAX_RUDDER
-    v0 = _v0_track(result, m, scale, depth)
+    tracks = _Tracks.of(result, options)
     title = getattr(result.scenario, "name", "")
-    composer = FrameComposer(fleet.model, rec.names, options, title, units.sample_s, spacing)
+    composer = FrameComposer(
+        tracks.fleet.model, rec.names, options, title, units.sample_s, tracks.spacing
+    )
     tolerance = result.scenario.formation.tolerance
     tracker = EventTracker(rec.names, result.injector.specs, tolerance)
     event_video_t: list[float] = []
@@ -549,24 +539,19 @@ def render_result(result, path, options: RenderOptions | None = None, progress=N
         fed = -1
         for f in range(n_frames):
             t = f * sps / options.fps
-            kf = min(t / units.sample_s, m - 1)
+            kf = min(t / units.sample_s, rec.samples - 1)
             k = int(np.floor(kf + 1e-9))
             while fed < k:
                 fed += 1
                 new = tracker.update(fed, rec.slot[fed], rec.fault_state[fed], _worst(rec, fed))
                 event_video_t.extend([f / options.fps] * len(new))
-            pose = _interp_poses(q, kf)
-            z = _lerp_rows(depth, kf)
-            fleet.place(pose[:, :2], z, pose[:, 2], _lerp_rows(pitch, kf), rudder[k])
-            fs = _frame_state(
-                fleet, rec, k, t, m, pose, q, z, depth, kf, v0, options, units.sample_s
-            )
+            fs = tracks.frame_state(k, kf, t, options)
             fs.events = [
                 (ev, f / options.fps - tv)
                 for ev, tv in zip(tracker.events, event_video_t, strict=True)
             ]
             fs.error, fs.tolerance = _worst(rec, k), tolerance
-            writer.write(composer.frame(fleet.data, fs))
+            writer.write(composer.frame(tracks.fleet.data, fs))
             if progress is not None:
                 progress(f + 1)
         ok = True
@@ -583,6 +568,81 @@ def render_result(result, path, options: RenderOptions | None = None, progress=N
         select_backend().name,
         time.perf_counter() - t0,
     )
+
+
+@dataclass
+class _Tracks:
+    """A finished run's poses, depths and attitudes at display scale, and the fleet placed."""
+
+    record: object
+    sample_s: float
+    q: np.ndarray  # (samples, n, 3) poses, x and y at display scale
+    depth: np.ndarray  # (samples, n) m
+    pitch: np.ndarray  # (samples, n) rad
+    rudder: np.ndarray  # (samples, n) rad
+    v0: np.ndarray | None  # (samples, 4) V0 at display scale, or None
+    fleet: PlacedFleet
+    spacing: float
+
+    @classmethod
+    def of(cls, result, options: RenderOptions) -> _Tracks:
+        """The tracks of ``result`` as ``options`` show them."""
+        rec, units = result.record, result.units
+        m = rec.samples
+        scale = display_scale(units, options)
+        depth = _depth_track(rec, m, options.cruise_depth_m)
+        spacing = formation_spacing(result.plan.tree, scale)
+        q = rec.q[:m].copy()
+        q[..., :2] *= scale
+        xy = q[..., :2].reshape(-1, 2)
+        area = np.array([np.nanmin(xy, axis=0), np.nanmax(xy, axis=0)])
+        fleet = PlacedFleet(rec.names, float(np.nanmax(depth)) + SEABED_BELOW_M, area, spacing)
+        w_max = float(getattr(result.plan.mpc, "w_max", np.pi / 3))
+        rudder = np.clip(np.nan_to_num(rec.u[:m, :, 2]) / w_max, -1, 1) * MAX_RUDDER
+        return cls(
+            record=rec,
+            sample_s=units.sample_s,
+            q=q,
+            depth=depth,
+            pitch=_pitch_track(q, depth, units.sample_s),
+            rudder=rudder,
+            v0=_v0_track(result, m, scale, depth),
+            fleet=fleet,
+            spacing=spacing,
+        )
+
+    def frame_state(self, k: int, kf: float, t: float, options: RenderOptions):
+        """Place the fleet at fractional sample ``kf`` (of sample ``k``) and describe the frame."""
+        from uuvsim.render.scene import FrameState
+
+        rec, q, depth = self.record, self.q, self.depth
+        pose = _interp_poses(q, kf)
+        z = _lerp_rows(depth, kf)
+        self.fleet.place(pose[:, :2], z, pose[:, 2], _lerp_rows(self.pitch, kf), self.rudder[k])
+        first = 0
+        if options.trail_s is not None:
+            first = max(0, int(np.ceil(kf - options.trail_s / self.sample_s)))
+        trails = []
+        for i in range(len(rec.names)):
+            past = np.column_stack([q[first : k + 1, i, :2], -depth[first : k + 1, i]])
+            past = past[np.isfinite(past).all(axis=1)]
+            trails.append(np.vstack([past, [[pose[i, 0], pose[i, 1], -z[i]]]]))
+        v0_now = None
+        if self.v0 is not None:
+            v0_now = np.append(_lerp_rows(self.v0[:, :3], kf), self.v0[k, 3])
+        return FrameState(
+            k=k,
+            t=t,
+            samples=rec.samples,
+            positions=self.fleet.data.xpos[self.fleet.body_ids].copy(),
+            headings=pose[:, 2].copy(),
+            status=rec.fault_state[k].astype(int),
+            leader=rec.leader[k].astype(int),
+            slots=rec.slot[k].astype(int),
+            v0=v0_now,
+            trails=trails,
+            injected=rec.injected[k].astype(int),
+        )
 
 
 def _lerp_rows(a: np.ndarray, kf: float) -> np.ndarray:
@@ -622,37 +682,6 @@ def _worst(record, k: int) -> float | None:
     if record is None or k >= record.samples:
         return None
     return worst_error(record.error[k], record.fault_state[k], record.leader[k])
-
-
-def _frame_state(fleet, rec, k, t, m, pose, q, z, depth, kf, v0, options, sample_s):
-    from uuvsim.render.scene import FrameState
-
-    n = len(rec.names)
-    first = 0
-    if options.trail_s is not None:
-        first = max(0, int(np.ceil(kf - options.trail_s / sample_s)))
-    trails = []
-    for i in range(n):
-        past = np.column_stack([q[first : k + 1, i, :2], -depth[first : k + 1, i]])
-        past = past[np.isfinite(past).all(axis=1)]
-        trails.append(np.vstack([past, [[pose[i, 0], pose[i, 1], -z[i]]]]))
-    v0_now = None
-    if v0 is not None:
-        v0_now = _lerp_rows(v0[:, :3], kf)
-        v0_now = np.append(v0_now, v0[k, 3])
-    return FrameState(
-        k=k,
-        t=t,
-        samples=m,
-        positions=fleet.data.xpos[fleet.body_ids].copy(),
-        headings=pose[:, 2].copy(),
-        status=rec.fault_state[k].astype(int),
-        leader=rec.leader[k].astype(int),
-        slots=rec.slot[k].astype(int),
-        v0=v0_now,
-        trails=trails,
-        injected=rec.injected[k].astype(int),
-    )
 
 
 class LiveRecorder:

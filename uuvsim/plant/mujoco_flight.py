@@ -25,10 +25,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from controllers import lowctrl_core
+from controllers import flight_data, lowctrl_core, pitch
 from controllers.lowctrl_core import tick_fleet
-from uuvsim import glide, hydrodynamics
-from uuvsim.compiled import drop_stale
+from controllers.numba_cache import drop_stale
+from uuvsim import hydrodynamics
 from uuvsim.plant import mujoco_kernels
 from uuvsim.plant.mujoco_kernels import (
     BAD_COMMAND,
@@ -131,5 +131,11 @@ def fly(
 drop_stale(
     fly,
     __file__,
-    [lowctrl_core.__file__, glide.__file__, mujoco_kernels.__file__, hydrodynamics.__file__],
+    [
+        lowctrl_core.__file__,
+        pitch.__file__,
+        flight_data.__file__,
+        mujoco_kernels.__file__,
+        hydrodynamics.__file__,
+    ],
 )

@@ -1,0 +1,20 @@
+"""What LOWCTRL flies on: the layout of a glider's flight data, which the plant fills.
+
+The controllers own their input: a plant hands LOWCTRL one row of :data:`FLIGHT_FIELDS` per
+vehicle and sample (SI units, angles in rad, depth positive down; velocities in the world frame,
+"water" relative to the current (east, north)), and the compiled loops read it by the indices
+below.
+"""
+
+from __future__ import annotations
+
+#: Entries of a vehicle's flight data, in order.
+FLIGHT_FIELDS = (
+    "depth", "pitch", "heading", "yaw_rate", "speed_through_water",
+    "water_x", "water_y", "water_z", "ground_x", "ground_y",
+    "current_x", "current_y", "rudder", "battery", "pump_cc",
+)  # fmt: skip
+
+# Where the flight data has each entry.
+(DEPTH, PITCH, HEADING, YAW_RATE, SPEED, WATER_X, WATER_Y, WATER_Z, GROUND_X, GROUND_Y,
+ CURRENT_X, CURRENT_Y, RUDDER, BATTERY, PUMP_CC) = range(len(FLIGHT_FIELDS))  # fmt: skip
