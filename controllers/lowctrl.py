@@ -46,7 +46,7 @@ Examples
 >>> from uuvsim.plant.mujoco import MujocoPlant
 >>> from uuvsim.units import FormationUnits
 >>> plant = MujocoPlant([("g", "slocum", 0.0, 0.0, 0.0, 10.0)], timestep=0.05)
->>> ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0))
+>>> ctrl = GliderLowctrl(plant, 0, FormationUnits(30.0, 30.0))
 >>> applied = ctrl.set_setpoint([0.3, 0.0, 0.0], depth_target_m=30.0)
 >>> for _ in range(4):
 ...     plant.set_command(0, ctrl.tick())
@@ -180,7 +180,7 @@ def _water_speed(f: np.ndarray) -> float:
     return math.hypot(f[core.WATER_X], f[core.WATER_Y])
 
 
-class GliderLowLevelController:
+class GliderLowctrl:
     """LOWCTRL of one MuJoCo glider (see the module docstring for the design).
 
     Parameters
@@ -487,11 +487,11 @@ class FleetLowctrl:
 
     Parameters
     ----------
-    controllers : list of GliderLowLevelController
+    controllers : list of GliderLowctrl
         One per vehicle of one plant, in the plant's order.
     """
 
-    def __init__(self, controllers: list[GliderLowLevelController]):
+    def __init__(self, controllers: list[GliderLowctrl]):
         plant = controllers[0].plant
         if [c.index for c in controllers] != list(range(len(plant.names))) or any(
             c.plant is not plant for c in controllers

@@ -1,6 +1,6 @@
 """LOWCTRL's loops for one sample, compiled: heading, horizontal speed, pitch, depth band, limits.
 
-:class:`controllers.lowctrl.GliderLowLevelController` keeps the interface, the gains and what
+:class:`controllers.lowctrl.GliderLowctrl` keeps the interface, the gains and what
 changes once per formation sample (set-point, depth target, faults); every LOWCTRL sample it
 calls :func:`tick` here with the vehicle's flight data, or
 :class:`controllers.lowctrl.FleetLowctrl` calls :func:`tick_fleet` for every glider at once.
@@ -172,7 +172,7 @@ def _update_mode(s, g, f):
 def predict_forward(state, gains, f, v_h, speed, duration):
     """The horizontal distance [m] through the water flown in ``duration`` s at ``speed``.
 
-    See :meth:`controllers.lowctrl.GliderLowLevelController.predict_forward`; ``v_h`` is the
+    See :meth:`controllers.lowctrl.GliderLowctrl.predict_forward`; ``v_h`` is the
     present horizontal speed through the water [m/s]. An ESCAPE climb is the state's
     ``full_climb``.
     """

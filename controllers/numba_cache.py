@@ -2,7 +2,7 @@
 
 Numba keys a cached function on its own source file only, yet the machine code of the functions
 it calls from other modules (and their constants) is built into it. An edit to
-:mod:`uuvsim.hydrodynamics` would leave the plant's cached kernels flying the old physics.
+:mod:`uuvsim.plant.hydrodynamics` would leave the plant's cached kernels flying the old physics.
 :func:`drop_stale` deletes a module's cached kernels when one of the files they compile in has
 changed since they were cached.
 """

@@ -1,6 +1,6 @@
 import pytest
 
-from uuvsim.report import compute_metrics
+from uuvsim.output.metrics import compute_metrics
 from uuvsim.scenario import load_scenario, scenario_path
 from uuvsim.simulation import Simulation
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from uuvsim.acoustic import AcousticChannel, AcousticModem
-from uuvsim.lan import Lan
-from uuvsim.messages import Prediction
+from uuvsim.network.acoustic import AcousticChannel, AcousticModem
+from uuvsim.network.lan import Lan
+from uuvsim.network.messages import Prediction
 
 
 def positions(*xy):

@@ -4,7 +4,7 @@ import numpy as np
 
 from uuvsim.agent.cfault import CommFaultDetector
 from uuvsim.agent.knowledge import FleetKnowledge
-from uuvsim.messages import FaultFlag, Prediction
+from uuvsim.network.messages import FaultFlag, Prediction
 
 
 def plan_from(k, p=5):

@@ -2,7 +2,7 @@
 
 import json
 
-from uuvsim.bench import BenchConfig, format_table, run_bench
+from uuvsim.tools.bench import BenchConfig, format_table, run_bench
 
 
 def test_bench_json_structure_on_a_tiny_configuration():

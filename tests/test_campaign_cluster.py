@@ -18,7 +18,7 @@ from tests.test_sweep import SPEC, write_child_scenario
 from uuvsim.campaign import cases as campaign_cases
 from uuvsim.campaign.backends import run_dask, run_local
 from uuvsim.campaign.cases import build_cases
-from uuvsim.campaign.faults import parse_fault_spec
+from uuvsim.campaign.random_faults import parse_fault_spec
 from uuvsim.campaign.summary import comparable
 from uuvsim.errors import UserError
 

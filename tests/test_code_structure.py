@@ -77,7 +77,7 @@ def _cycle() -> list[str] | None:
 def test_the_walk_sees_the_projects_imports():
     # the check below is only worth something if the walk finds the imports that exist
     assert "controllers.lowctrl" in GRAPH["uuvsim.plant.mujoco_fleet"]
-    assert "uuvsim.lan" in GRAPH["uuvsim.simulation"]
+    assert "uuvsim.network.lan" in GRAPH["uuvsim.simulation"]
     assert len(MODULES) > 50
 
 

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from uuvsim.currents import CurrentConfig, CurrentField
 from uuvsim.errors import ScenarioError
+from uuvsim.plant.currents import CurrentConfig, CurrentField
 
 
 def test_none_and_uniform():

@@ -4,11 +4,11 @@ import numpy as np
 import xarray as xr
 
 from tests.test_loc import assert_replays_exactly, settings_of
-from uuvsim.currents import CurrentField
 from uuvsim.estimation.drift import SurfaceDrift
 from uuvsim.estimation.replay import replay
+from uuvsim.output.run_files import write_outputs
+from uuvsim.plant.currents import CurrentField
 from uuvsim.plant.kinematic import KinematicPlant
-from uuvsim.report import write_outputs
 from uuvsim.scenario import load_scenario, scenario_path
 from uuvsim.sensors import VehicleSensors
 from uuvsim.simulation import Simulation

@@ -43,7 +43,7 @@ def test_with_no_safe_speed_escape_keeps_the_most_room():
 
 def test_the_others_plan_round_an_escaping_vehicle_s_escape_not_its_stale_stop_flag():
     from uuvsim.agent.knowledge import FleetKnowledge
-    from uuvsim.messages import EscapeStatus, FaultFlag
+    from uuvsim.network.messages import EscapeStatus, FaultFlag
 
     knowledge = FleetKnowledge(n_vehicles=3, horizon=5)
     # V2 stopped in fault at k = 10 and said so; from k = 15 it escapes at 0.5 per sample

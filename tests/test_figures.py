@@ -4,7 +4,7 @@ import copy
 
 import numpy as np
 
-from uuvsim.figures import FIGURE_FILES, bytes_per_sample, write_figures
+from uuvsim.output.time_plots import FIGURE_FILES, bytes_per_sample, write_figures
 
 
 def test_figures_of_a_kinematic_run(paper_run, tmp_path):
@@ -40,8 +40,8 @@ def test_a_fleet_of_fifty_gets_a_colour_bar_not_a_legend_and_no_warning(tmp_path
 
     import matplotlib.pyplot as plt
 
-    from uuvsim.figures import vehicle_colours, vehicle_key
-    from uuvsim.plots import plot_trajectories
+    from uuvsim.output.time_plots import vehicle_colours, vehicle_key
+    from uuvsim.output.trajectory_plot import plot_trajectories
     from uuvsim.scenario import load_scenario, scenario_path
     from uuvsim.simulation import Simulation
 
@@ -62,7 +62,7 @@ def test_a_fleet_of_fifty_gets_a_colour_bar_not_a_legend_and_no_warning(tmp_path
 
 
 def test_nearby_snapshots_share_one_label(paper_run):
-    from uuvsim.plots import _snapshot_labels
+    from uuvsim.output.trajectory_plot import _snapshot_labels
 
     result, _ = paper_run
     labels = dict(_snapshot_labels(result, result.record.q[: result.record.samples]))

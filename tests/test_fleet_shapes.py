@@ -5,11 +5,11 @@ import pytest
 
 from uuvsim.campaign.backends import run_local
 from uuvsim.campaign.cases import build_cases
-from uuvsim.campaign.faults import parse_fault_spec
-from uuvsim.campaign.fleets import bounds_of, generate_fleet, parse_fleet_spec
+from uuvsim.campaign.random_faults import parse_fault_spec
+from uuvsim.campaign.random_fleets import bounds_of, generate_fleet, parse_fleet_spec
 from uuvsim.campaign.summary import summarize
-from uuvsim.metrics import CIRCLE_SAMPLES, standstill
-from uuvsim.report import compute_metrics
+from uuvsim.output.measures import CIRCLE_SAMPLES, standstill
+from uuvsim.output.metrics import compute_metrics
 from uuvsim.scenario import load_scenario, scenario_from_dict, scenario_path
 from uuvsim.simulation import Simulation
 

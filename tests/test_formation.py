@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
+from uuvsim.agent.ftc import reassign
 from uuvsim.formation import FormationTree, Slot, effective_leader, graph_matrices
-from uuvsim.ftc import reassign
 
 WEDGE = [
     Slot(1, 0, (0, 0, 0)),

@@ -7,9 +7,9 @@ import pytest
 
 from controllers.pitch import PitchController
 from uuvsim.cli import main
-from uuvsim.currents import CurrentField
-from uuvsim.glide import fly_steady_glide
-from uuvsim.hydrodynamics import SLOCUM, steady_glide
+from uuvsim.plant.currents import CurrentField
+from uuvsim.plant.glide import fly_steady_glide
+from uuvsim.plant.hydrodynamics import SLOCUM, steady_glide
 from uuvsim.plant.mujoco import MujocoPlant
 
 DT = 0.05  # s, physics step; results agree with 0.02 s to 0.1 %

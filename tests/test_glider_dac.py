@@ -1,4 +1,4 @@
-"""IOOS Glider DAC export (uuvsim/glider_dac.py): every profile file passes the DAC's checker.
+"""IOOS Glider DAC export (uuvsim/output/glider_dac.py): each profile passes the DAC's checker.
 
 The checker (cc-plugin-glider) fetches NCEI's vocabularies over the network when it starts; here
 it reads the copies it ships for its own tests, so that the check runs offline.
@@ -15,7 +15,7 @@ import xarray as xr
 
 from tests.conftest import PUBLISHED_METADATA
 from uuvsim.cli import main
-from uuvsim.glider_dac import profiles
+from uuvsim.output.glider_dac import profiles
 
 plugin = pytest.importorskip("cc_plugin_glider")
 TABLES = Path(plugin.__file__).parent / "tests" / "data"

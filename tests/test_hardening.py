@@ -319,9 +319,9 @@ def test_a_nan_in_a_glider_lowctrl_stops_the_mujoco_run_with_a_valid_partial_log
 ):
     # V2's LOWCTRL state turns NaN in sample 3, so its commands do: the compiled flight refuses
     # them before any step, and the run stops as for a NaN anywhere else
-    from controllers.lowctrl import GliderLowLevelController
+    from controllers.lowctrl import GliderLowctrl
 
-    original = GliderLowLevelController.set_setpoint
+    original = GliderLowctrl.set_setpoint
 
     def set_setpoint(self, *args, **kwargs):
         applied = original(self, *args, **kwargs)
@@ -329,7 +329,7 @@ def test_a_nan_in_a_glider_lowctrl_stops_the_mujoco_run_with_a_valid_partial_log
             self._state[0]["cmd_pump"] = np.nan
         return applied
 
-    monkeypatch.setattr(GliderLowLevelController, "set_setpoint", set_setpoint)
+    monkeypatch.setattr(GliderLowctrl, "set_setpoint", set_setpoint)
     out, mujoco = tmp_path / "out", scenario_path("paper_sect5_mujoco")
     argv = ["run", str(mujoco), "--quiet", "--no-plot", "--out", str(out)]
     code, stderr = run_cli([*argv, "--set", "mission.samples=6"])

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from uuvsim.hydrodynamics import (
+from uuvsim.plant.hydrodynamics import (
     GRAVITY,
     RHO_SEAWATER,
     SLOCUM,
@@ -135,7 +135,7 @@ def test_steady_glide_solves_its_own_equations():
 
 
 def test_packed_parameters_are_where_their_names_say():
-    from uuvsim.hydrodynamics import PACKED_FIELDS, packed_parameters
+    from uuvsim.plant.hydrodynamics import PACKED_FIELDS, packed_parameters
 
     packed = dict(zip(PACKED_FIELDS, packed_parameters(SLOCUM), strict=True))
     assert packed["fin_area"] == SLOCUM.fin_area

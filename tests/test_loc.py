@@ -8,7 +8,8 @@ from tests.test_formation import AFTER_F2, AFTER_F3
 from uuvsim.agent.loc import aekf_settings
 from uuvsim.agent.surface import SurfaceFunction
 from uuvsim.estimation.replay import replay, replay_exact, rmse_relative
-from uuvsim.report import compute_metrics, write_outputs
+from uuvsim.output.metrics import compute_metrics
+from uuvsim.output.run_files import write_outputs
 from uuvsim.scenario import load_scenario, scenario_path
 from uuvsim.sensors import VehicleSensors
 from uuvsim.simulation import Simulation

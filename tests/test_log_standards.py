@@ -1,4 +1,4 @@
-"""The run's NetCDF log meets CF-1.8 and ACDD-1.3, and is placed on Earth (uuvsim/record.py)."""
+"""The run's NetCDF log meets CF-1.8 and ACDD-1.3 and is placed on Earth (output/record.py)."""
 
 import json
 import subprocess
@@ -11,7 +11,7 @@ import pytest
 import xarray as xr
 
 from tests.conftest import PUBLISHED_METADATA
-from uuvsim.report import write_outputs
+from uuvsim.output.run_files import write_outputs
 from uuvsim.scenario import load_scenario, scenario_path
 from uuvsim.simulation import Simulation
 

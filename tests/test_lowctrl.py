@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from controllers.lowctrl import FleetLowctrl, GainsError, GliderLowLevelController, load_gains
+from controllers.lowctrl import FleetLowctrl, GainsError, GliderLowctrl, load_gains
 from uuvsim.agent.lowctrl import LowLevelFault
-from uuvsim.currents import CurrentField
+from uuvsim.plant.currents import CurrentField
 from uuvsim.plant.mujoco import MujocoPlant
-from uuvsim.tune import heading_step, speed_step, step_figures
+from uuvsim.tools.tune import heading_step, speed_step, step_figures
 from uuvsim.units import FormationUnits
 
 DT = 0.05  # s, physics step
@@ -60,7 +60,7 @@ def _fly(plant, ctrl, seconds, log=None):
 
 def test_depth_band_is_kept_with_inflections():
     plant = MujocoPlant([("g", "slocum", 0, 0, 0, 12.0)], timestep=DT, seabed_depth=200)
-    ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0), depth_band=(10, 30))
+    ctrl = GliderLowctrl(plant, 0, FormationUnits(30.0, 30.0), depth_band=(10, 30))
     ctrl.set_setpoint([0.3, 0.0, 0.0])  # 0.3 m/s
     log = []
     _fly(plant, ctrl, 500.0, log)
@@ -73,7 +73,7 @@ def test_depth_band_is_kept_with_inflections():
 
 def test_surfacing_on_depth_target_zero():
     plant = MujocoPlant([("g", "slocum", 0, 0, 0, 20.0)], timestep=DT, seabed_depth=200)
-    ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0), depth_band=(10, 30))
+    ctrl = GliderLowctrl(plant, 0, FormationUnits(30.0, 30.0), depth_band=(10, 30))
     ctrl.set_setpoint([0.3, 0.0, 0.0], depth_target_m=0.0)
     _fly(plant, ctrl, 240.0)
     assert ctrl.mode == "surfaced"
@@ -89,7 +89,7 @@ def test_surfacing_on_depth_target_zero():
 
 def test_escape_surfaces_a_frozen_glider_with_the_drop_weight():
     plant = MujocoPlant([("g", "slocum", 0, 0, 0, 20.0)], timestep=DT, seabed_depth=200)
-    ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0), depth_band=(10, 60))
+    ctrl = GliderLowctrl(plant, 0, FormationUnits(30.0, 30.0), depth_band=(10, 60))
     ctrl.set_setpoint([0.3, 0.0, 0.0])
     _fly(plant, ctrl, 60.0)  # diving at full dive ballast
     ctrl.fault = LowLevelFault(recoverable=False)
@@ -105,7 +105,7 @@ def test_escape_surfaces_a_frozen_glider_with_the_drop_weight():
 def test_set_setpoint_returns_what_the_glider_flies():
     plant = MujocoPlant([("g", "slocum", 0, 0, 0, 20.0)], timestep=DT)
     units = FormationUnits(30.0, 30.0)
-    ctrl = GliderLowLevelController(plant, 0, units)
+    ctrl = GliderLowctrl(plant, 0, units)
     # from rest the glider flies less than the 0.3 commanded within the sample, and says so
     v, s, w = ctrl.set_setpoint([0.3, 0.2, 0.5])
     assert 0 < v < 0.3 and s == 0 and w == pytest.approx(0.5)
@@ -121,7 +121,7 @@ def test_set_setpoint_returns_what_the_glider_flies():
 def _glider_flown(depth, samples, setpoint, seabed_depth=200, **ctrl_kwargs):
     """A glider started at ``depth`` m and flown ``samples`` 30 s samples at ``setpoint``."""
     plant = MujocoPlant([("g", "slocum", 0, 0, 0, depth)], timestep=DT, seabed_depth=seabed_depth)
-    ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0), **ctrl_kwargs)
+    ctrl = GliderLowctrl(plant, 0, FormationUnits(30.0, 30.0), **ctrl_kwargs)
     for _ in range(samples):
         ctrl.set_setpoint(setpoint)
         _fly(plant, ctrl, 30.0)
@@ -162,9 +162,7 @@ def _three_gliders(dt=0.5):
         seabed_depth=200,
     )
     units = FormationUnits(30.0, 30.0)
-    ctrls = [
-        GliderLowLevelController(plant, i, units, depth_band=(10.0, 50.0), dt=dt) for i in range(3)
-    ]
+    ctrls = [GliderLowctrl(plant, i, units, depth_band=(10.0, 50.0), dt=dt) for i in range(3)]
     return plant, ctrls
 
 
@@ -172,7 +170,7 @@ def test_an_emersion_climbs_at_the_speed_asked_and_escape_at_full_pump():
     pumps = {}
     for emergency in (False, True):
         plant = MujocoPlant([("g", "slocum", 0, 0, 0, 40.0)], timestep=DT, seabed_depth=200)
-        ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0))
+        ctrl = GliderLowctrl(plant, 0, FormationUnits(30.0, 30.0))
         ctrl.set_setpoint([0.15, 0.0, 0.0])
         _fly(plant, ctrl, 60.0)
         start = plant.depths()[0]
@@ -321,7 +319,7 @@ def test_a_replaced_lowctrl_is_the_one_the_simulation_flies():
 
     sim = Simulation(load_scenario(scenario_path("paper_sect5_mujoco"), ["mission.samples=2"]))
     old = sim.agents[0].lowctrl
-    new = GliderLowLevelController(sim.plant, 0, old.units, old.gains, old.depth_band, old.dt)
+    new = GliderLowctrl(sim.plant, 0, old.units, old.gains, old.depth_band, old.dt)
     sim.agents[0].lowctrl = new
     sim.run()
     assert sim.fleet_lowctrl.drives([a.lowctrl for a in sim.agents])
@@ -361,7 +359,7 @@ def test_same_inputs_same_flight():
     def flight():
         field = CurrentField.from_config({"kind": "uniform", "u": 0.05, "v": 0.1})
         plant = MujocoPlant([("g", "slocum", 0, 0, 0, 15.0)], field, timestep=DT)
-        ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0))
+        ctrl = GliderLowctrl(plant, 0, FormationUnits(30.0, 30.0))
         ctrl.set_setpoint([0.3, 0.0, 0.3])
         _fly(plant, ctrl, 30.0)
         return plant.poses()

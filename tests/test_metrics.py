@@ -1,9 +1,9 @@
-"""Run metrics (uuvsim/metrics.py)."""
+"""Run metrics (uuvsim/output/measures.py)."""
 
 import numpy as np
 import pytest
 
-from uuvsim.metrics import min_separation
+from uuvsim.output.measures import min_separation
 
 
 def test_min_separation_counts_depth_when_it_is_known():

@@ -11,7 +11,7 @@ import pytest
 
 from tests.test_formation import AFTER_F2
 from uuvsim.agent.module import AgentStatus
-from uuvsim.report import compute_metrics
+from uuvsim.output.metrics import compute_metrics
 from uuvsim.scenario import load_scenario, scenario_path
 from uuvsim.simulation import Simulation
 

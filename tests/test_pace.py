@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from uuvsim.agent.pace import FormationPace
-from uuvsim.mission import VirtualLeader
-from uuvsim.report import compute_metrics
+from uuvsim.output.metrics import compute_metrics
 from uuvsim.scenario import load_scenario, scenario_path
 from uuvsim.simulation import Simulation
+from uuvsim.supervisor.mission import VirtualLeader
 
 
 def test_a_slowed_v0_keeps_its_path():

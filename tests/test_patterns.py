@@ -54,7 +54,7 @@ def test_unknown_pattern_names_the_field():
 
 
 def test_ten_vehicle_run_is_collision_free_and_forms_up():
-    from uuvsim.report import compute_metrics
+    from uuvsim.output.metrics import compute_metrics
     from uuvsim.simulation import Simulation
 
     sc = scenario_from_dict(pattern_scenario_data(10, "wedge", samples=30, solver="sqp"))

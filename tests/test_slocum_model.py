@@ -141,7 +141,7 @@ def test_sensors_read_truth():
 
 def test_flight_data_agrees_with_the_vehicle_state():
     from controllers.flight_data import FLIGHT_FIELDS
-    from uuvsim.currents import CurrentField
+    from uuvsim.plant.currents import CurrentField
 
     current = CurrentField.from_config({"kind": "uniform", "u": 0.1, "v": -0.05})
     plant = MujocoPlant([("g", "slocum", 1.0, 2.0, 0.4, 20.0)], current, timestep=0.05)
@@ -165,7 +165,7 @@ def test_current_held_over_half_a_second_is_the_current_of_every_step(monkeypatc
     # The plant reads the current at each vehicle once per CURRENT_HOLD_S; in a strongly sheared
     # current a dive through it must come out as if the current were read at every step.
     import uuvsim.plant.mujoco as plant_module
-    from uuvsim.currents import CurrentField
+    from uuvsim.plant.currents import CurrentField
 
     shear = {"kind": "profile", "depth": [0.0, 100.0], "u": [0.0, 0.5], "v": [0.3, -0.3]}
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controllers.ndmpc import NO_STABILITY_BOUND, NdmpcProblem, Situation
-from uuvsim.bench import (
+from uuvsim.tools.bench import (
     EXACT_BOUNDS,
     SAME_MINIMISER,
     BenchConfig,
@@ -81,7 +81,7 @@ def test_sqp_reports_a_failure_honestly():
 
 def record_settings():
     from uuvsim.scenario import load_scenario, scenario_path
-    from uuvsim.supervisor import Supervisor
+    from uuvsim.supervisor.task import Supervisor
 
     return Supervisor(load_scenario(scenario_path("paper_sect5"))).task().mpc
 

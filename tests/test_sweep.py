@@ -18,7 +18,7 @@ import xarray as xr
 from uuvsim.campaign import Workers, run_campaign
 from uuvsim.campaign.backends import run_dask, run_local
 from uuvsim.campaign.cases import FILE_PREFIX, build_cases, run_case, split_values
-from uuvsim.campaign.faults import generate_faults, parse_fault_spec
+from uuvsim.campaign.random_faults import generate_faults, parse_fault_spec
 from uuvsim.campaign.summary import comparable, summarize
 from uuvsim.errors import EXIT_CASES_FAILED, UserError
 from uuvsim.resources import data_dir

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from controllers.lowctrl import GliderLowLevelController, load_gains
+from controllers.lowctrl import GliderLowctrl, load_gains
 from uuvsim import tune as T
 from uuvsim.plant.mujoco import MujocoPlant
 from uuvsim.units import FormationUnits
@@ -50,7 +50,7 @@ def test_the_gains_file_is_written_and_lowctrl_flies_with_it(result, tmp_path):
     assert gains.heading.kp == result.gains.heading.kp
     assert gains.design["heading"]["phase_margin_deg"] > 0
     plant = MujocoPlant([("g", "slocum", 0, 0, 0, 20.0)], timestep=0.05)
-    ctrl = GliderLowLevelController(plant, 0, FormationUnits(30.0, 30.0), gains=gains)
+    ctrl = GliderLowctrl(plant, 0, FormationUnits(30.0, 30.0), gains=gains)
     assert ctrl.gains == gains
 
 

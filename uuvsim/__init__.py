@@ -22,7 +22,7 @@ _EXPORTS = {
     "Scenario": "uuvsim.scenario",
     "Simulation": "uuvsim.simulation",
     "RunResult": "uuvsim.simulation",
-    "compute_metrics": "uuvsim.report",
+    "compute_metrics": "uuvsim.output.metrics",
 }
 __all__ = sorted(_EXPORTS)
 

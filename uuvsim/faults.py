@@ -57,28 +57,32 @@ class FaultInjector:
         ]
         return cls(specs)
 
-    def apply(self, k: int, agents, lan, plant=None) -> None:
-        """Set every vehicle's LOWCTRL, modem and (on the MuJoCo plant) actuators for ``k``."""
+    def apply(self, k: int, lowctrls: list, lan, plant=None) -> None:
+        """Set every vehicle's LOWCTRL, modem and (on the MuJoCo plant) actuators for ``k``.
+
+        The faults act on the vehicles (``lowctrls[i]`` is vehicle i + 1's), never on their
+        agents: an agent learns of them from its LOWCTRL's health and its modem's self-test.
+        """
         freeze = getattr(plant, "set_actuator_freeze", None)
-        for agent in agents:
+        for i, lowctrl in enumerate(lowctrls):
+            vehicle = i + 1
             vehicle_faults = [
                 f
                 for f in self.specs
-                if f.vehicle == agent.index and f.kind == "vehicle" and f.active(k)
+                if f.vehicle == vehicle and f.kind == "vehicle" and f.active(k)
             ]
             comm = any(
-                f.vehicle == agent.index and f.kind == "communication" and f.active(k)
+                f.vehicle == vehicle and f.kind == "communication" and f.active(k)
                 for f in self.specs
             )
-            agent.lowctrl.fault = (
+            lowctrl.fault = (
                 LowLevelFault(all(f.recoverable for f in vehicle_faults))
                 if vehicle_faults
                 else None
             )
-            lan.set_transmitter_failed(agent.index, comm)
-            agent.modem_ok = not comm
+            lan.set_transmitter_failed(vehicle, comm)
             if freeze is not None:
-                freeze(agent.index - 1, bool(vehicle_faults))
+                freeze(i, bool(vehicle_faults))
 
     def fault_for(self, vehicle: int, k: int, kind: str) -> FaultSpec | None:
         """The fault of ``kind`` on ``vehicle`` that was active most recently at or before ``k``."""

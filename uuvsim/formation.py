@@ -2,7 +2,7 @@
 
 The formation *shape* is a tree of slots; each slot has a parent slot (0 is the virtual vehicle V0)
 and a desired offset in its parent's body frame (x forward, y left). Vehicles are *assigned* to
-slots; reconfiguration (see :mod:`uuvsim.ftc`) changes the assignment, never the shape.
+slots; reconfiguration (see :mod:`uuvsim.agent.ftc`) changes the assignment, never the shape.
 """
 
 from __future__ import annotations

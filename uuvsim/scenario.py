@@ -32,11 +32,11 @@ from pydantic import (
     model_validator,
 )
 
-from uuvsim.currents import CurrentConfig
 from uuvsim.errors import ScenarioError, UserError
 from uuvsim.expressions import parse_number
 from uuvsim.formation import FormationTree, Slot
 from uuvsim.patterns import PatternError, expand_scenario_data, safety_distance_of
+from uuvsim.plant.currents import CurrentConfig
 from uuvsim.resources import data_dir, vehicle_models
 
 DEFAULT_SCENARIO = "paper_sect5"
@@ -356,7 +356,7 @@ class Reward(_Section):
 
 
 class Metadata(_Section):
-    """Who made a run and how it may be used: the log's ACDD attributes (uuvsim.log_metadata)."""
+    """Who made a run and how it may be used: the log's ACDD attributes (output.log_metadata)."""
 
     title: str = Field("", description="the log's title; default 'uuvsim run of NAME'")
     summary: str = Field("", description="a paragraph on the data; default from the scenario")

@@ -19,10 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uuvsim.acoustic import AcousticChannel, AcousticModem, IdealChannel
 from uuvsim.agent.formctrl import ndmpc_problems
 from uuvsim.agent.loc import Localization, aekf_settings
-from uuvsim.agent.lowctrl import KinematicLowLevelController
+from uuvsim.agent.lowctrl import KinematicLowctrl
 from uuvsim.agent.module import (
     Agent,
     AgentConfig,
@@ -34,21 +33,22 @@ from uuvsim.agent.module import (
 )
 from uuvsim.agent.pace import FormationPace
 from uuvsim.agent.surface import SurfaceFunction
-from uuvsim.currents import CurrentField
 from uuvsim.errors import SimulationError
 from uuvsim.estimation import relative_nees
 from uuvsim.estimation.drift import SurfaceDrift
 from uuvsim.faults import FaultInjector
 from uuvsim.formation import VIRTUAL_LEADER, desired_displacement, effective_leader, slot_of
 from uuvsim.kinematics import displacement
-from uuvsim.lan import Lan
-from uuvsim.mission import VirtualLeader
+from uuvsim.network.acoustic import AcousticChannel, AcousticModem, IdealChannel
+from uuvsim.network.lan import Lan
+from uuvsim.network.wan import Wan
+from uuvsim.output.record import FleetSample, RunRecord
+from uuvsim.plant.currents import CurrentField
 from uuvsim.plant.kinematic import KinematicPlant
-from uuvsim.record import FleetSample, RunRecord
 from uuvsim.sensors import PerfectSensors, VehicleSensors
-from uuvsim.supervisor import MissionPlan, Supervisor
+from uuvsim.supervisor.mission import VirtualLeader
+from uuvsim.supervisor.task import MissionPlan, Supervisor
 from uuvsim.units import FormationUnits
-from uuvsim.wan import Wan
 
 log = logging.getLogger(__name__)
 
@@ -107,7 +107,7 @@ def build_plant(scenario, units: FormationUnits):
         current = CurrentField.from_config(sc.current, sc.source)
     plant = KinematicPlant(sc.vehicle_names, units.pose_to_si(initial), cruise_depths(sc), current)
     lowctrl = [
-        KinematicLowLevelController(units, plant, i, sc.plant.vertical_speed_m_s)
+        KinematicLowctrl(units, plant, i, sc.plant.vertical_speed_m_s)
         for i in range(len(sc.vehicles))
     ]
     return plant, lowctrl, units.sample_s
@@ -227,6 +227,7 @@ class Simulation:
                     sc.sensors.gps_depth_m,
                 ),
                 localization=self._localization(i + 1, briefing),
+                modem=self.lan.modem(i + 1),
             )
             for i in range(n)
         ]
@@ -352,7 +353,7 @@ class Simulation:
         (:meth:`uuvsim.agent.module.Agent.decide`); :meth:`conclude` carries them out.
         """
         n = len(self.names)
-        self.injector.apply(k, self.agents, self.lan, self.plant)
+        self.injector.apply(k, [a.lowctrl for a in self.agents], self.lan, self.plant)
         q = self._truth(k)
         depths = self.plant.depths()
         self.lan.positions = self.units.pose_to_si(q)[:, :2]
@@ -483,11 +484,9 @@ class Simulation:
         lowctrls = [a.lowctrl for a in self.agents]
         if self.fleet_lowctrl is not None and self.fleet_lowctrl.drives(lowctrls):
             return self.fleet_lowctrl
-        from controllers.lowctrl import FleetLowctrl, GliderLowLevelController
+        from controllers.lowctrl import FleetLowctrl, GliderLowctrl
 
-        gliders = all(
-            isinstance(c, GliderLowLevelController) and c.plant is self.plant for c in lowctrls
-        )
+        gliders = all(isinstance(c, GliderLowctrl) and c.plant is self.plant for c in lowctrls)
         self.fleet_lowctrl = FleetLowctrl(lowctrls) if gliders and lowctrls else None
         return self.fleet_lowctrl
 

@@ -10,7 +10,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uuvsim.messages import (
+from uuvsim.network.messages import (
     EmergeOrder,
     EscapeStatus,
     Estimate,

@@ -31,7 +31,7 @@ from uuvsim.estimation import AdaptiveEkf, AekfSettings, Measurements, Measureme
 from uuvsim.estimation.aekf import initial_variances
 from uuvsim.estimation.drift import SurfaceDrift
 from uuvsim.estimation.models import predict_poses
-from uuvsim.messages import Estimate, Measurement
+from uuvsim.network.messages import Estimate, Measurement
 
 SETTLED_SAMPLES = 3  # samples the estimated formation must be settled before the guard arms
 #: covariance of a guessed movement: half the largest move and turn per sample, squared

@@ -22,7 +22,7 @@ class LowLevelFault:
     recoverable: bool
 
 
-class KinematicLowLevelController:
+class KinematicLowctrl:
     """LOWCTRL for the kinematic plant: passes the setpoint through, or nothing when failed.
 
     Parameters

@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 from dataclasses import dataclass, field
 from enum import IntEnum
+from typing import NamedTuple
 
 import numpy as np
 
@@ -19,21 +20,23 @@ from controllers.ndmpc import NdmpcProblem, NdmpcSettings, nearest
 from uuvsim.agent.cfault import CommFaultDetector
 from uuvsim.agent.escape import EscapeManoeuvre
 from uuvsim.agent.formctrl import FormationController
+from uuvsim.agent.ftc import DropEvent, FtcEvent, drop_escaped, faults_due, reconfigure
 from uuvsim.agent.giveway import STILL, GiveWay, room_reference
 from uuvsim.agent.knowledge import FleetKnowledge
 from uuvsim.agent.loc import Localization
 from uuvsim.agent.pace import FRESH_SAMPLES, FormationPace, along_track_lag
 from uuvsim.agent.surface import SurfaceFunction
 from uuvsim.agent.vfault import VehicleFaultDetector
+from uuvsim.agent.wancom import Wancom
 from uuvsim.formation import (
     VIRTUAL_LEADER,
     desired_displacement,
     effective_leader,
     slot_of,
 )
-from uuvsim.ftc import reassign
 from uuvsim.kinematics import displacement, unicycle_step
-from uuvsim.messages import (
+from uuvsim.network.lan import Modem
+from uuvsim.network.messages import (
     EmergeOrder,
     EscapeStatus,
     FaultFlag,
@@ -42,9 +45,8 @@ from uuvsim.messages import (
     Prediction,
 )
 from uuvsim.sensors import Readings
-from uuvsim.supervisor import MissionPlan
+from uuvsim.supervisor.task import MissionPlan
 
-TASK_LEAD_SAMPLES = 3  # a TASK change relayed at k takes effect at k + this, on every vehicle
 #: Weight of the clearance from a neighbour's path when its plan is stale, relative to a fresh
 #: one's (the "reachable" collision constraint)
 STALE_WEIGHT = 0.3
@@ -59,24 +61,6 @@ class AgentStatus(IntEnum):
     VEHICLE_FAULT = 2
     ESCAPING = 3
     DROPPED = 4
-
-
-@dataclass(frozen=True)
-class FtcEvent:
-    """A reconfiguration decided by FTC on one agent."""
-
-    k: int
-    vehicle: int  # the faulty vehicle that was replaced
-    kind: str  # "vehicle" or "communication"
-    assignment: tuple[tuple[int, int | None], ...]  # slot -> vehicle after the change
-
-
-@dataclass(frozen=True)
-class DropEvent:
-    """An escaped vehicle dropped from the hierarchy graph."""
-
-    k: int
-    vehicle: int
 
 
 @dataclass
@@ -104,6 +88,18 @@ class AgentOutput:
     navigation: np.ndarray | None = None  #: the fleet's poses as this agent sees them
 
 
+class Navigation(NamedTuple):
+    """What an agent navigates on in a sample (formation units).
+
+    ``own`` is its pose (x, y, theta); ``relative`` maps each other vehicle to its configuration
+    seen from this one (eq. 3); ``fleet`` is the (n, 3) poses of LOC's estimate, None on truth.
+    """
+
+    own: np.ndarray
+    relative: dict
+    fleet: np.ndarray | None
+
+
 @dataclass
 class Decision:
     """What an agent decided in sample ``k`` before LOWCTRL takes it on (:meth:`Agent.decide`).
@@ -115,7 +111,7 @@ class Decision:
 
     k: int
     sensed: Sensed
-    nav: tuple
+    nav: Navigation
     events: list
     messages: list[Message]
     depth_target: float
@@ -193,6 +189,9 @@ class Agent:
         The vehicle's LOWCTRL (``set_setpoint``, ``tick``, ``health``, ``fault``).
     localization : Localization, optional
         LOC; None when the agent navigates on truth-level sensors.
+    modem : Modem, optional
+        The vehicle's acoustic modem, whose self-test tells a communication fault; None: a
+        modem that never fails.
     surface : SurfaceFunction
         SURFACE / EMERGE.
     """
@@ -206,6 +205,7 @@ class Agent:
         lowctrl,
         surface: SurfaceFunction,
         localization: Localization | None = None,
+        modem: Modem | None = None,
     ):
         self.index = index
         self.n = n_vehicles
@@ -228,12 +228,13 @@ class Agent:
         self.escape = EscapeManoeuvre(config.mpc, config.escape_clear_distance, config.escape_speed)
         self.loc = localization
         self.surface = surface
+        self.wancom = Wancom(config.wan, config.at_surface_depth)
         self.knowledge = FleetKnowledge(n_vehicles, config.mpc.horizon)
         self.cfault = CommFaultDetector(index, config.mpc.horizon, config.lan_delay)
         self.vfault = VehicleFaultDetector()
         self.status = AgentStatus.NORMAL
         self.dropped: set[int] = set()
-        self.modem_ok = True  # own modem self-test, set by the modem
+        self.modem = modem
         self.applied_updates: list[MissionUpdate] = []
         self._was_main_leader = False
 
@@ -241,6 +242,10 @@ class Agent:
     def receive(self, messages: list[Message]) -> None:
         """Take in what LANCOM delivered this sample (own broadcasts included)."""
         self.knowledge.absorb(messages)
+
+    @property
+    def _modem_ok(self) -> bool:
+        return self.modem is None or self.modem.ok
 
     def range_target(self) -> int:
         """The vehicle this agent ranges to acoustically: its leader (0 for none or V0)."""
@@ -287,7 +292,7 @@ class Agent:
             self.formctrl.forget_plan()
         else:
             self.status = (
-                AgentStatus.COMMUNICATION_FAULT if not self.modem_ok else AgentStatus.NORMAL
+                AgentStatus.COMMUNICATION_FAULT if not self._modem_ok else AgentStatus.NORMAL
             )
             decision.setpoint, decision.plan = self._formctrl(k, nav)
             decision.advice = decision.setpoint
@@ -304,7 +309,7 @@ class Agent:
             self.giveway.note(applied, self._error if flying else 0.0, self._crowded)
         if self.status == AgentStatus.VEHICLE_FAULT:
             # where it is and the movement it makes (stopped, or a glider gliding on)
-            pose, move = tuple(float(x) for x in nav[0]), tuple(float(x) for x in applied)
+            pose, move = tuple(float(x) for x in nav.own), tuple(float(x) for x in applied)
             recoverable = decision.recoverable
             messages.append(FaultFlag(self.index, k, self.vfault.since, recoverable, pose, move))
         if self.status in (AgentStatus.NORMAL, AgentStatus.COMMUNICATION_FAULT):
@@ -317,7 +322,7 @@ class Agent:
             messages.append(EscapeStatus(self.index, k, decision.escape_clear, move))
         if self.loc is not None:
             messages.append(self.loc.measurement(k, self.index, decision.sensed.readings, applied))
-        fleet = nav[2] if nav[2] is not None else None
+        fleet = nav.fleet
         depth = decision.depth_target
         return AgentOutput(setpoint, applied, depth, messages, decision.events, fleet)
 
@@ -351,10 +356,10 @@ class Agent:
             self.v0.adopt(msg.k, msg.v0, k)
 
     # -- LOC, SURFACE, WANCOM -----------------------------------------------------------------
-    def _localize(self, k: int, sensed: Sensed, messages: list[Message]):
-        """(own pose, relative configurations, fleet poses or None) for FORMCTRL."""
+    def _localize(self, k: int, sensed: Sensed, messages: list[Message]) -> Navigation:
+        """What the agent navigates on this sample, for FORMCTRL."""
         if self.loc is None:
-            return sensed.pose, sensed.relative, None
+            return Navigation(sensed.pose, sensed.relative, None)
         main = self.is_main_leader
         if self._was_main_leader and not main:
             self.loc.hand_over()
@@ -372,7 +377,7 @@ class Agent:
         own = q[self.index - 1]
         present = [j for j in range(1, self.n + 1) if j != self.index]
         rel = dict(zip(present, displacement(q[np.array(present, int) - 1], own), strict=True))
-        return own, rel, q
+        return Navigation(own, rel, q)
 
     def _desired_distances(self) -> dict[tuple[int, int], float]:
         """(leader, follower) -> desired horizontal distance, for the divergence guard."""
@@ -384,24 +389,13 @@ class Agent:
         return out
 
     def _surface(self, k: int, readings: Readings, messages: list[Message]) -> float:
+        """SURFACE's depth target for this sample; WANCOM's exchange when at the surface."""
         if self.knowledge.emerge_orders:
             self.surface.order()
         last_fix = None if self.loc is None else self.loc.last_fix
         target = self.surface.depth_target(k, readings.depth_m, self.is_main_leader, last_fix)
-        wan = self.config.wan
-        at_surface = readings.depth_m <= self.config.at_surface_depth
-        if wan is not None and self.is_main_leader and at_surface and readings.gps is not None:
-            for task_id, task in wan.exchange(k, self.index, readings.gps):
-                messages.append(
-                    MissionUpdate(
-                        self.index,
-                        k,
-                        k + TASK_LEAD_SAMPLES,
-                        task_id,
-                        task.v0_speed,
-                        task.formation_scale,
-                    )
-                )
+        if self.is_main_leader:
+            messages.extend(self.wancom.exchange(k, self.index, readings))
         return target
 
     def _apply_mission_updates(self, k: int) -> None:
@@ -417,14 +411,10 @@ class Agent:
 
     # -- FTC ----------------------------------------------------------------------------------
     def _drops(self, k: int) -> list[DropEvent]:
-        events = []
-        for j in self.knowledge.escaped_clear:
-            if j not in self.dropped:
-                self.dropped.add(j)
-                slot = slot_of(self.assignment, j)
-                if slot is not None:
-                    self.assignment[slot] = None
-                events.append(DropEvent(k, j))
+        """Drop from the graph the escaped vehicles now clear of everyone."""
+        self.assignment, events = drop_escaped(
+            k, self.assignment, self.knowledge.escaped_clear, self.dropped
+        )
         return events
 
     def _in_fault(self) -> set[int]:
@@ -434,17 +424,8 @@ class Agent:
         """FTC: reassign every vehicle whose fault has lasted p samples, in vehicle order."""
         active = [v for v in range(1, self.n + 1) if v not in self.dropped]
         newly_silent = self.cfault.update(k, self.knowledge.heard, active)
-        due: list[tuple[int, str]] = [(j, "communication") for j in newly_silent]
-        for j, view in self.knowledge.vehicle_faults.items():
-            if not view.handled and k >= view.since + self.p:
-                view.handled = True
-                due.append((j, "vehicle"))
-        events = []
-        for j, kind in sorted(due):
-            new = reassign(self.tree, self.assignment, j, excluded=self._in_fault() - {j})
-            if new != self.assignment:
-                self.assignment = new
-                events.append(FtcEvent(k, j, kind, tuple(sorted(new.items()))))
+        due = faults_due(k, newly_silent, self.knowledge.vehicle_faults, self.p)
+        self.assignment, events = reconfigure(k, self.tree, self.assignment, due, self._in_fault())
         return events
 
     def _escaping(self) -> bool:
@@ -459,14 +440,14 @@ class Agent:
     # -- FORMCTRL -----------------------------------------------------------------------------
     @staticmethod
     def _neighbours_xy(nav) -> np.ndarray:
-        relative = nav[1]
+        relative = nav.relative
         if not relative:
             return np.zeros((0, 2))
         return np.array([d[:2] for d in relative.values()])
 
     def _neighbours_ahead(self, k: int, nav) -> np.ndarray:
         """Where the others' plans put them after sample k, (x, y) in this vehicle's frame."""
-        relative = nav[1]
+        relative = nav.relative
         if not relative:
             return np.zeros((0, 2))
         # eq. (2) for each, from its configuration in this vehicle's frame, without its turn
@@ -560,7 +541,7 @@ class Agent:
         return own is not None and other is not None and other > own
 
     def _formctrl(self, k: int, nav) -> tuple[np.ndarray, np.ndarray]:
-        pose, relative = nav[0], nav[1]
+        pose, relative = nav.own, nav.relative
         found = effective_leader(self.tree, self.assignment, self.index)
         if found is None:  # no slot: hold course at the slowest speed
             s = self.formctrl.settings

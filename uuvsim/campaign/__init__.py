@@ -1,7 +1,7 @@
 """Campaigns: many cases of a scenario (grid x seeds x random fleets and faults).
 
-- :mod:`~uuvsim.campaign.faults`, :mod:`~uuvsim.campaign.fleets`: random faults and fleets drawn
-  from a seed;
+- :mod:`~uuvsim.campaign.random_faults`, :mod:`~uuvsim.campaign.random_fleets`: random faults
+  and fleets drawn from a seed;
 - :mod:`~uuvsim.campaign.cases`: the cases, resolved on the client into data a worker can run;
 - :mod:`~uuvsim.campaign.backends`: a local process pool or Dask;
 - :mod:`~uuvsim.campaign.store`: the campaign's folder, one row stored per finished case;

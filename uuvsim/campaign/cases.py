@@ -23,8 +23,8 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from uuvsim.campaign.faults import RandomFaultSpec, generate_faults
-from uuvsim.campaign.fleets import RandomFleetSpec, bounds_of, generate_fleet
+from uuvsim.campaign.random_faults import RandomFaultSpec, generate_faults
+from uuvsim.campaign.random_fleets import RandomFleetSpec, bounds_of, generate_fleet
 from uuvsim.errors import ScenarioError, UserError
 
 
@@ -320,7 +320,8 @@ def run_case(case: Case, files: dict[str, bytes] | None = None, keep_logs: bool 
 
 def _metrics(result, row: dict | None) -> dict:
     """The run's metrics; with ``row``, its log files go into ``row[LOGS_KEY]`` as well."""
-    from uuvsim.report import compute_metrics, write_outputs
+    from uuvsim.output.metrics import compute_metrics
+    from uuvsim.output.run_files import write_outputs
 
     if row is None:
         return compute_metrics(result)

@@ -31,8 +31,8 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     """Run the command."""
-    from uuvsim.bench import BenchConfig, format_table, run_bench
     from uuvsim.errors import UserError
+    from uuvsim.tools.bench import BenchConfig, format_table, run_bench
 
     try:
         sizes = tuple(int(v) for v in args.sizes.split(","))

@@ -21,7 +21,7 @@ def add_arguments(parser) -> None:
 def run(args) -> int:
     """Run the command."""
     from uuvsim.commands import writable_folder
-    from uuvsim.glider_dac import export_run, plot_profiles
+    from uuvsim.output.glider_dac import export_run, plot_profiles
 
     out = writable_folder(args.out)
     files = export_run(args.run_dir, out)

@@ -55,7 +55,7 @@ def run(args) -> int:
     """Run the command."""
     import json
 
-    from uuvsim.glide import fly_steady_glide
+    from uuvsim.plant.glide import fly_steady_glide
 
     result = fly_steady_glide(
         args.pitch,

@@ -45,8 +45,9 @@ def add_arguments(parser) -> None:
 def run(args) -> int:
     """Run the command: 0 if the fleet formed without collision, 4 if not, 130 if interrupted."""
     from uuvsim.errors import EXIT_FORMATION_FAILED, SimulationError, UserError
+    from uuvsim.output.metrics import formation_failures
+    from uuvsim.output.run_files import write_outputs
     from uuvsim.progress import Progress
-    from uuvsim.report import formation_failures, write_outputs
     from uuvsim.scenario import load_scenario, scenario_path
     from uuvsim.simulation import Simulation
 

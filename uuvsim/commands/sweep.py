@@ -26,14 +26,15 @@ def add_arguments(parser) -> None:
         metavar="SPEC",
         default=None,
         help="draw each case's faults from its seed, e.g. comm=1,recoverable=1,unrecoverable=1 "
-        "(replaces the scenario's faults; see uuvsim/campaign/faults.py)",
+        "(replaces the scenario's faults; see uuvsim/campaign/random_faults.py)",
     )
     parser.add_argument(
         "--random-fleets",
         metavar="A:B",
         default=None,
         help="draw each case's formation tree and vehicles (A to B of them) from its seed, e.g. "
-        "5:12 or 5:12,depth=3 (replaces the scenario's fleet; see uuvsim/campaign/fleets.py)",
+        "5:12 or 5:12,depth=3 (replaces the scenario's fleet; see "
+        "uuvsim/campaign/random_fleets.py)",
     )
     parser.add_argument("--backend", choices=("local", "dask"), default="local")
     parser.add_argument("--scheduler", default=None, help="Dask scheduler address (dask backend)")
@@ -62,8 +63,8 @@ def add_arguments(parser) -> None:
 def run(args) -> int:
     """Run the command; exit status 3 if any case ended in an error (the others are kept)."""
     from uuvsim.campaign import Workers, build_cases, parse_grid, run_campaign
-    from uuvsim.campaign.faults import parse_fault_spec
-    from uuvsim.campaign.fleets import parse_fleet_spec
+    from uuvsim.campaign.random_faults import parse_fault_spec
+    from uuvsim.campaign.random_fleets import parse_fleet_spec
     from uuvsim.campaign.store import check_folder
     from uuvsim.errors import EXIT_CASES_FAILED, UserError
     from uuvsim.progress import Progress

@@ -27,7 +27,7 @@ HELP = "design LOWCTRL's gains on the linearised MuJoCo glider and check them on
 
 def add_arguments(parser) -> None:
     """Add this command's arguments to ``parser``."""
-    from uuvsim.tune_targets import DesignTargets
+    from uuvsim.tools.tune_targets import DesignTargets
 
     parser.add_argument("--vehicle", default="slocum", help="vehicle model (default: slocum)")
     parser.add_argument(
@@ -56,8 +56,8 @@ def run(args) -> int:
     import warnings
 
     from uuvsim.commands import writable_folder
-    from uuvsim.tune import tune, write_outputs
-    from uuvsim.tune_targets import DesignTargets
+    from uuvsim.tools.tune import tune, write_outputs
+    from uuvsim.tools.tune_targets import DesignTargets
 
     writable_folder(args.out)  # before the minute of design and checks
     with warnings.catch_warnings():

@@ -64,7 +64,7 @@ def formctrl_observation(
         relative = {j + 1: displacement(q[j], pose) for j in range(n) if j != vehicle}
         v0 = sim.flown_v0
     else:
-        pose, relative = decision.nav[0], decision.nav[1] or {}
+        pose, relative = decision.nav.own, decision.nav.relative or {}
         depth, v0 = float(decision.sensed.readings.depth_m), agent.v0
     others, known = np.zeros((n, 3)), np.zeros(n)
     for j, d in relative.items():

@@ -28,7 +28,7 @@ import numpy as np
 
 from uuvsim.estimation.aekf import AdaptiveEkf, AekfSettings, initial_variances
 from uuvsim.estimation.drift import SurfaceDrift
-from uuvsim.messages import Measurement
+from uuvsim.network.messages import Measurement
 
 
 def replay_exact(

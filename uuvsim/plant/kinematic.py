@@ -24,7 +24,7 @@ class KinematicPlant(Plant):
         Initial x [m], y [m], heading [rad].
     depth : float or array_like
         Initial depth of each vehicle [m, positive down].
-    current : uuvsim.currents.CurrentField, optional
+    current : uuvsim.plant.currents.CurrentField, optional
         The water's motion; still water if None.
 
     Examples

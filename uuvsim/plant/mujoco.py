@@ -3,7 +3,7 @@
 Each vehicle is one copy of its model's MJCF (``models/<model>/<model>.xml``) attached to the
 ocean of ``models/slocum/scene.xml`` under the prefix ``<name>/``. MuJoCo integrates the
 multibody dynamics (``implicitfast``); buoyancy and hydrodynamics come from
-:mod:`uuvsim.hydrodynamics`, computed from each vehicle's velocity relative to the current and
+:mod:`uuvsim.plant.hydrodynamics`, computed from each vehicle's velocity relative to the current and
 applied as generalised forces before every physics step, in compiled code
 (:mod:`uuvsim.plant.mujoco_kernels`). The current at each vehicle is read once per stretch of
 ``CURRENT_HOLD_S``, where the vehicle will be half-way through it, so a run depends (very
@@ -38,11 +38,11 @@ import mujoco
 import numpy as np
 
 from controllers.flight_data import FLIGHT_FIELDS
-from uuvsim.currents import CurrentField
 from uuvsim.errors import SimulationError, UserError
-from uuvsim.hydrodynamics import RHO_SEAWATER, SLOCUM, GliderHydro, packed_parameters
 from uuvsim.plant import mujoco_flight, mujoco_kernels
 from uuvsim.plant.base import Plant
+from uuvsim.plant.currents import CurrentField
+from uuvsim.plant.hydrodynamics import RHO_SEAWATER, SLOCUM, GliderHydro, packed_parameters
 from uuvsim.resources import data_dir
 
 OCEAN_SCENE = ("slocum", "scene.xml")  # models/ folder and file whose world is the arena
@@ -160,7 +160,7 @@ def build_fleet_spec(
     # Options are set after attaching so that they never conflict with the vehicles' own.
     arena.option.timestep = timestep
     arena.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
-    arena.option.density = 0.0  # built-in fluid forces off: uuvsim.hydrodynamics applies them
+    arena.option.density = 0.0  # built-in fluid forces off: uuvsim.plant.hydrodynamics applies them
     arena.option.viscosity = 0.0
     return arena
 

@@ -9,9 +9,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from controllers.lowctrl import GainsError, GliderLowLevelController, load_gains
-from uuvsim.currents import CurrentField
+from controllers.lowctrl import GainsError, GliderLowctrl, load_gains
 from uuvsim.errors import ScenarioError, UserError
+from uuvsim.plant.currents import CurrentField
 from uuvsim.plant.mujoco import MODELS, MujocoPlant, VehicleSpec
 from uuvsim.units import FormationUnits
 
@@ -29,7 +29,7 @@ def build_mujoco(scenario, units: FormationUnits):
     Returns
     -------
     plant : MujocoPlant
-    lowctrl : list of GliderLowLevelController
+    lowctrl : list of GliderLowctrl
         In vehicle order.
     lowctrl_dt : float
         LOWCTRL sample time [s]; the sample time Ts is an integer multiple of it.
@@ -80,7 +80,7 @@ def build_mujoco(scenario, units: FormationUnits):
         else:
             g = gains.setdefault(v.model, _checked_gains(vehicle=v.model))
         lowctrl.append(
-            GliderLowLevelController(
+            GliderLowctrl(
                 plant,
                 i,
                 units,

@@ -15,7 +15,7 @@ depth, the trapezoid): a change to one is a change to the other, which the tests
 paths to the bit catch.
 
 It needs a current that compiled code can read: steady and varying with depth only
-(:meth:`uuvsim.currents.CurrentField.depth_profile`). Other fields (tidal, gridded) are flown
+(:meth:`uuvsim.plant.currents.CurrentField.depth_profile`). Other fields (tidal, gridded) are flown
 tick by tick, with the same result for the same field. :meth:`MujocoPlant.fly
 <uuvsim.plant.mujoco.MujocoPlant.fly>` calls it and keeps the plant's books.
 """
@@ -28,8 +28,7 @@ from numba import njit
 from controllers import flight_data, lowctrl_core, pitch
 from controllers.lowctrl_core import tick_fleet
 from controllers.numba_cache import drop_stale
-from uuvsim import hydrodynamics
-from uuvsim.plant import mujoco_kernels
+from uuvsim.plant import hydrodynamics, mujoco_kernels
 from uuvsim.plant.mujoco_kernels import (
     BAD_COMMAND,
     FLOWN,
@@ -72,7 +71,8 @@ def fly(
     battery_q : ndarray of int, shape (n,)
         qpos address of each battery joint (for the flight data).
     profile_depth, profile_u, profile_v : ndarray
-        The current as a table over depth (:meth:`~uuvsim.currents.CurrentField.depth_profile`).
+        The current as a table over depth
+        (:meth:`~uuvsim.plant.currents.CurrentField.depth_profile`).
     track_xy, track_velocity : ndarray, shape (n, 2) or (0, 2)
         The water track being integrated and the velocity through the water at its last
         point; empty if the plant is not tracking.

@@ -3,7 +3,7 @@
 A glider fleet's ``mj_step`` is cheap (about 10 µs for five gliders), so anything done in Python
 between two steps would dominate a run. :func:`advance_steps` is compiled with Numba and does a
 whole stretch of steps: move each actuator toward its command at its rate limit, compute each
-vehicle's wrench (:func:`uuvsim.hydrodynamics.wrench_one`) from its velocity relative to the
+vehicle's wrench (:func:`uuvsim.plant.hydrodynamics.wrench_one`) from its velocity relative to the
 water, write it to ``qfrc_applied`` and call MuJoCo's own ``mj_step`` from the shared library
 the ``mujoco`` package ships (through ``ctypes``). Where that library cannot be found, the
 plant calls :func:`apply_forces` and ``mujoco.mj_step`` step by step instead: the same physics,
@@ -21,7 +21,7 @@ expected of gliders in open water; an arena overflow from thousands of contacts 
 ends the process with MuJoCo's message instead of raising ``mujoco.FatalError``, and MuJoCo's
 *warnings* are printed by MuJoCo (and appended to ``MUJOCO_LOG.TXT`` in the working folder); the
 plant checks the warning counters after every stretch and stops on an instability.
-The kernels' Numba cache is dropped when :mod:`uuvsim.hydrodynamics`, whose code they compile
+The kernels' Numba cache is dropped when :mod:`uuvsim.plant.hydrodynamics`, whose code they compile
 in, changes (:mod:`controllers.numba_cache`).
 """
 
@@ -37,8 +37,8 @@ from numba import njit, types
 from numba.extending import intrinsic
 
 from controllers.numba_cache import drop_stale
-from uuvsim import hydrodynamics
-from uuvsim.hydrodynamics import wet_fraction, wrench_one
+from uuvsim.plant import hydrodynamics
+from uuvsim.plant.hydrodynamics import wet_fraction, wrench_one
 
 CC = 1e-6  # m^3 per cubic centimetre
 
@@ -111,7 +111,7 @@ def apply_forces(
     current : ndarray, shape (n, 2)
         Current at each vehicle (east, north) [m/s].
     params : ndarray, shape (n, k)
-        :func:`~uuvsim.hydrodynamics.packed_parameters` of each vehicle's model.
+        :func:`~uuvsim.plant.hydrodynamics.packed_parameters` of each vehicle's model.
     radius : ndarray, shape (n,)
         Hull radius, for the immersed fraction at the surface [m].
     rho : float

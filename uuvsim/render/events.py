@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from uuvsim.agent.module import AgentStatus
-from uuvsim.metrics import SETTLED_FOR
+from uuvsim.output.measures import SETTLED_FOR
 
 #: Caption kind -> the agent state whose colour it is drawn in.
 KIND_STATE = {

@@ -115,7 +115,7 @@ class FleetBounds:
 def bounds_of(scenario) -> FleetBounds:
     """The :class:`FleetBounds` of a validated base scenario."""
     from controllers.ndmpc import NdmpcSettings
-    from uuvsim.mission import VirtualLeader
+    from uuvsim.supervisor.mission import VirtualLeader
 
     settings = NdmpcSettings.from_scenario(scenario.mpc)
     v0 = VirtualLeader.from_scenario(scenario.mission, settings.horizon)

@@ -13,7 +13,7 @@ from datetime import UTC, datetime, timedelta
 import numpy as np
 
 import uuvsim
-from uuvsim.geo import to_lat_lon
+from uuvsim.output.geo import to_lat_lon
 
 
 def _iso(t: datetime) -> str:

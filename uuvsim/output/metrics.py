@@ -1,24 +1,17 @@
-"""What a run writes: ``metrics.json``, the NetCDF log and the Fig. 6-style plot."""
+"""``metrics.json``: the summary of a run, computed from its record and its events."""
 
 from __future__ import annotations
 
-import json
 import logging
-from pathlib import Path
 
 import numpy as np
 
 from uuvsim.agent.module import AgentStatus
 from uuvsim.formation import graph_matrices
-from uuvsim.log_metadata import acdd_attributes
-from uuvsim.metrics import min_separation, settling_samples, solve_time_stats, standstill
+from uuvsim.output.measures import min_separation, settling_samples, solve_time_stats, standstill
 from uuvsim.simulation import RunResult
 
 log = logging.getLogger(__name__)
-
-LOG_NAME = "trajectory.nc"
-METRICS_NAME = "metrics.json"
-PLOT_NAME = "trajectories.png"
 
 
 def settling_mask(result: RunResult) -> np.ndarray:
@@ -271,36 +264,3 @@ def formation_failures(metrics: dict) -> list[str]:
                 f"the formation never re-formed after the reconfiguration at k={r['k']}"
             )
     return problems
-
-
-def write_outputs(result: RunResult, out_dir: Path, plot: bool = True) -> dict:
-    """Write ``metrics.json``, the NetCDF log and the plot into ``out_dir``; return the metrics."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    metrics = compute_metrics(result)
-    sc = result.scenario
-    attrs = {
-        **acdd_attributes(result),
-        "scenario": sc.name,
-        "seed": sc.seed,
-        "reconfigurations": metrics["reconfigurations"],
-        "complete_reason": result.interrupted or "",
-    }
-    result.record.write_netcdf(
-        out_dir / LOG_NAME,
-        result.units.length_m,
-        result.units.sample_s,
-        {k: v for k, v in attrs.items() if v != ""},  # an empty attribute says nothing
-        origin=(sc.mission.origin.lat, sc.mission.origin.lon),
-        start=sc.mission.start_time,
-    )
-    tmp = out_dir / (METRICS_NAME + ".part")
-    tmp.write_text(json.dumps(metrics, indent=2) + "\n")
-    tmp.replace(out_dir / METRICS_NAME)
-    if plot and result.record.samples:
-        from uuvsim.figures import write_figures
-        from uuvsim.plots import plot_trajectories
-
-        plot_trajectories(result, out_dir / PLOT_NAME)
-        write_figures(result, out_dir)  # formation error, depth (if it varies), LAN use
-    return metrics

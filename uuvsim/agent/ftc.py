@@ -15,8 +15,27 @@ the new assignment without a central coordinator.
 from __future__ import annotations
 
 from collections.abc import Collection
+from dataclasses import dataclass
 
 from uuvsim.formation import Assignment, FormationTree, slot_of
+
+
+@dataclass(frozen=True)
+class FtcEvent:
+    """A reconfiguration decided by FTC on one agent."""
+
+    k: int
+    vehicle: int  # the faulty vehicle that was replaced
+    kind: str  # "vehicle" or "communication"
+    assignment: tuple[tuple[int, int | None], ...]  # slot -> vehicle after the change
+
+
+@dataclass(frozen=True)
+class DropEvent:
+    """An escaped vehicle dropped from the hierarchy graph."""
+
+    k: int
+    vehicle: int
 
 
 def occupied_descendants(tree: FormationTree, assignment: Assignment, slot: int) -> int:
@@ -83,3 +102,44 @@ def reassign(
         slot = child
     new[slot] = faulty
     return new
+
+
+def faults_due(k: int, newly_silent, vehicle_faults: dict, p: int) -> list[tuple[int, str]]:
+    """The faults FTC acts on at ``k``: the newly silent, and vehicle faults ``p`` samples old.
+
+    Each vehicle fault taken is marked handled, so that it is acted on once.
+    """
+    due = [(j, "communication") for j in newly_silent]
+    for j, view in vehicle_faults.items():
+        if not view.handled and k >= view.since + p:
+            view.handled = True
+            due.append((j, "vehicle"))
+    return due
+
+
+def reconfigure(
+    k: int, tree: FormationTree, assignment: Assignment, due, in_fault: set[int]
+) -> tuple[Assignment, list[FtcEvent]]:
+    """Reassign each vehicle of ``due`` in vehicle order, the other faulty ones excluded."""
+    events = []
+    for j, kind in sorted(due):
+        new = reassign(tree, assignment, j, excluded=in_fault - {j})
+        if new != assignment:
+            assignment = new
+            events.append(FtcEvent(k, j, kind, tuple(sorted(new.items()))))
+    return assignment, events
+
+
+def drop_escaped(
+    k: int, assignment: Assignment, escaped_clear, dropped: set[int]
+) -> tuple[Assignment, list[DropEvent]]:
+    """Drop from the graph each escaped vehicle now clear of everyone (``dropped`` grows)."""
+    assignment, events = dict(assignment), []
+    for j in escaped_clear:
+        if j not in dropped:
+            dropped.add(j)
+            slot = slot_of(assignment, j)
+            if slot is not None:
+                assignment[slot] = None
+            events.append(DropEvent(k, j))
+    return assignment, events

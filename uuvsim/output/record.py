@@ -260,13 +260,13 @@ class RunRecord:
         attrs : dict
             Global attributes (ACDD); dicts and lists are stored as JSON.
         origin : (float, float)
-            Latitude and longitude of x = y = 0 (:mod:`uuvsim.geo`).
+            Latitude and longitude of x = y = 0 (:mod:`uuvsim.output.geo`).
         start : datetime, optional
             UTC time of sample 0 (default 2025-06-01T00:00:00Z).
         """
         import xarray as xr
 
-        from uuvsim.geo import grid_mapping
+        from uuvsim.output.geo import grid_mapping
 
         start = start or datetime(2025, 6, 1, tzinfo=UTC)
         col = _Columns(self.samples)
@@ -449,7 +449,7 @@ class RunRecord:
 
     def _coordinates(self, col, length_m, sample_s, origin, start, others: bool) -> dict:
         """Sample, time, vehicle numbers, latitude and longitude, and the per-sample labels."""
-        from uuvsim.geo import to_lat_lon
+        from uuvsim.output.geo import to_lat_lon
 
         m = self.samples
         sample = np.arange(m, dtype=np.int32)

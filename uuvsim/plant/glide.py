@@ -19,8 +19,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from controllers.pitch import PitchController
-from uuvsim.currents import CurrentField
 from uuvsim.errors import UserError
+from uuvsim.plant.currents import CurrentField
 from uuvsim.plant.mujoco import MODELS, MujocoPlant
 
 CONTROL_PERIOD = 0.5  # s, sample time of the pitch controller

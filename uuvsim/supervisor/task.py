@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 from controllers.ndmpc import NdmpcSettings
 from uuvsim.formation import FormationTree
-from uuvsim.mission import VirtualLeader
+from uuvsim.supervisor.mission import VirtualLeader
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from uuvsim.errors import UserError
-from uuvsim.hydrodynamics import GRAVITY, RHO_SEAWATER
+from uuvsim.plant.hydrodynamics import GRAVITY, RHO_SEAWATER
 
 MIN_PROFILE_RANGE_M = 2.0  #: depth a profile must span
 MIN_PROFILE_POINTS = 3  #: samples a profile must hold

@@ -2,11 +2,11 @@
 
 Each ``plot_*`` function takes a :class:`~uuvsim.simulation.RunResult` and a path and writes one
 PNG; :func:`write_figures` writes all that apply to a run into a folder. The trajectory plot
-(the paper's Fig. 6) stays in :mod:`uuvsim.plots`.
+(the paper's Fig. 6) stays in :mod:`uuvsim.output.trajectory_plot`.
 
 Examples
 --------
->>> from uuvsim.figures import write_figures
+>>> from uuvsim.output.time_plots import write_figures
 >>> written = write_figures(result, "out")  # doctest: +SKIP
 >>> sorted(written)  # doctest: +SKIP
 ['formation_error', 'lan']

@@ -2,7 +2,7 @@
 
 Every transmission is a broadcast (an acoustic modem is heard by all); each agent keeps what it
 needs. A vehicle whose modem has failed transmits nothing. The channel decides for each receiver
-whether and when a message arrives (:mod:`uuvsim.acoustic`). Each agent also gets its own
+whether and when a message arrives (:mod:`uuvsim.network.acoustic`). Each agent also gets its own
 broadcasts back (it knows what it sent). The LAN counts messages, deliveries, losses and bytes.
 """
 
@@ -13,8 +13,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from uuvsim.acoustic import IdealChannel
-from uuvsim.messages import Message
+from uuvsim.network.acoustic import IdealChannel
+from uuvsim.network.messages import Message
 
 
 @dataclass
@@ -77,6 +77,10 @@ class Lan:
         else:
             self._silenced.discard(vehicle)
 
+    def modem(self, vehicle: int) -> Modem:
+        """The modem of ``vehicle`` (1-based), as its agent's self-test sees it."""
+        return Modem(self, vehicle)
+
     def transmitting(self) -> set[int]:
         """The vehicles (1-based) whose modems transmit: the ones a receiver can range to."""
         return {v for v in range(1, self.n + 1) if v not in self._silenced}
@@ -116,3 +120,20 @@ class Lan:
     def summary(self, samples: int) -> dict:
         """The LAN's figures for metrics.json."""
         return self.stats.as_dict(self.n, samples, self.channel.capacity_bytes_per_sample())
+
+
+class Modem:
+    """One vehicle's acoustic modem on a :class:`Lan`, seen from its own agent.
+
+    A communication fault silences the modem on the LAN; the agent learns of it from the
+    modem's self-test (:attr:`ok`), as a real one does, not from the fault injector.
+    """
+
+    def __init__(self, lan: Lan, vehicle: int):
+        self._lan = lan
+        self.vehicle = vehicle
+
+    @property
+    def ok(self) -> bool:
+        """Whether the modem transmits (its self-test passes)."""
+        return self.vehicle not in self._lan._silenced

@@ -1,6 +1,6 @@
 """What a LOWCTRL design must meet: margins, overshoots, bandwidth (``uuvsim tune``'s options).
 
-Apart from :mod:`uuvsim.tune` so that the command line can offer them without loading the
+Apart from :mod:`uuvsim.tools.tune` so that the command line can offer them without loading the
 design's heavy dependencies (python-control, MuJoCo).
 """
 

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uuvsim.figures import LEGEND_MAX, vehicle_colours, vehicle_key
+from uuvsim.output.time_plots import LEGEND_MAX, vehicle_colours, vehicle_key
 from uuvsim.simulation import RunResult
 
 LABEL_GAP = 1.5  #: formation units: fleets' centres closer than this share a k label

@@ -42,21 +42,21 @@ import numpy as np
 
 from controllers.lowctrl import (
     Gains,
-    GliderLowLevelController,
+    GliderLowctrl,
     HeadingGains,
     PitchGains,
     SpeedGains,
     save_gains,
 )
 from controllers.pitch import PitchController
-from uuvsim.currents import CurrentField
 from uuvsim.errors import UserError
+from uuvsim.plant.currents import CurrentField
 from uuvsim.plant.mujoco import MODELS, MujocoPlant
-from uuvsim.tune_targets import MAX_LINEAR_OVERSHOOT as MAX_LINEAR_OVERSHOOT
-from uuvsim.tune_targets import MAX_NONLINEAR_OVERSHOOT as MAX_NONLINEAR_OVERSHOOT
-from uuvsim.tune_targets import MIN_GAIN_MARGIN_DB as MIN_GAIN_MARGIN_DB
-from uuvsim.tune_targets import MIN_PHASE_MARGIN_DEG as MIN_PHASE_MARGIN_DEG
-from uuvsim.tune_targets import DesignTargets
+from uuvsim.tools.tune_targets import MAX_LINEAR_OVERSHOOT as MAX_LINEAR_OVERSHOOT
+from uuvsim.tools.tune_targets import MAX_NONLINEAR_OVERSHOOT as MAX_NONLINEAR_OVERSHOOT
+from uuvsim.tools.tune_targets import MIN_GAIN_MARGIN_DB as MIN_GAIN_MARGIN_DB
+from uuvsim.tools.tune_targets import MIN_PHASE_MARGIN_DEG as MIN_PHASE_MARGIN_DEG
+from uuvsim.tools.tune_targets import DesignTargets
 from uuvsim.units import FormationUnits
 
 LOWCTRL_DT = 0.5  # s, LOWCTRL sample time designed for
@@ -489,7 +489,7 @@ def heading_step(
         timestep=physics_dt,
         seabed_depth=SEABED,
     )
-    ctrl = GliderLowLevelController(
+    ctrl = GliderLowctrl(
         plant, 0, FormationUnits(), gains=gains, depth_band=(10.0, SEABED - 100), track=track
     )
     speed = gains.speed.k_horizontal * np.sqrt(TRIM_PUMP_CC)
@@ -529,9 +529,7 @@ def speed_step(
     plant = MujocoPlant(
         [("glider", vehicle, 0.0, 0.0, 0.0, 20.0)], timestep=physics_dt, seabed_depth=SEABED
     )
-    ctrl = GliderLowLevelController(
-        plant, 0, FormationUnits(), gains=gains, depth_band=(10.0, SEABED - 100)
-    )
+    ctrl = GliderLowctrl(plant, 0, FormationUnits(), gains=gains, depth_band=(10.0, SEABED - 100))
     v0 = gains.speed.k_horizontal * np.sqrt(TRIM_PUMP_CC)
     ctrl.set_reference(0.0, v0)
     ts, ys = [], []

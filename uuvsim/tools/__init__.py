@@ -1,0 +1,1 @@
+"""Tools around the simulator: the benchmarks and LOWCTRL's tuning."""
