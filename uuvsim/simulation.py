@@ -42,7 +42,7 @@ from uuvsim.kinematics import displacement
 from uuvsim.network.acoustic import AcousticChannel, AcousticModem, IdealChannel
 from uuvsim.network.lan import Lan
 from uuvsim.network.wan import Wan
-from uuvsim.output.record import FleetSample, RunRecord
+from uuvsim.output.record import FleetSample, FunctionCounters, RunRecord
 from uuvsim.plant.currents import CurrentField
 from uuvsim.plant.kinematic import KinematicPlant
 from uuvsim.sensors import PerfectSensors, VehicleSensors
@@ -437,6 +437,7 @@ class Simulation:
 
     def finish(self, interrupted: str | None = None) -> RunResult:
         """What the run produced so far (:attr:`partial_result`), with why it stopped early."""
+        self.record.counters = self._counters()
         self._result = RunResult(
             self.scenario,
             self.plan,
@@ -538,6 +539,20 @@ class Simulation:
                     self.v0.change_speed(k, upd.v0_speed)
                 if upd.formation_scale is not None:
                     self.tree = self.tree.scaled(upd.formation_scale)
+
+    def _counters(self) -> FunctionCounters:
+        """A copy of what each function counted, for the record (metrics read it there)."""
+        locs = [a.loc for a in self.agents]
+        return FunctionCounters(
+            formctrl=[copy.deepcopy(a.formctrl.stats) for a in self.agents],
+            emersions=[a.surface.emersions for a in self.agents],
+            gps_fixes=[None if loc is None else loc.gps_fixes for loc in locs],
+            guard_fired=[None if loc is None else loc.guard_fired for loc in locs],
+            lan=copy.deepcopy(self.lan.stats),
+            lan_capacity=self.lan.channel.capacity_bytes_per_sample(),
+            wan_contacts=len(self.wan.position_reports) if self.wan else 0,
+            tasks_delivered=dict(self.wan.delivered) if self.wan else {},
+        )
 
     @property
     def partial_result(self) -> RunResult | None:

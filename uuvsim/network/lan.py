@@ -117,10 +117,6 @@ class Lan:
         """Forget what was delivered at ``k``."""
         self._in_flight.pop(k, None)
 
-    def summary(self, samples: int) -> dict:
-        """The LAN's figures for metrics.json."""
-        return self.stats.as_dict(self.n, samples, self.channel.capacity_bytes_per_sample())
-
 
 class Modem:
     """One vehicle's acoustic modem on a :class:`Lan`, seen from its own agent.

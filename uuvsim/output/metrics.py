@@ -59,6 +59,7 @@ def compute_metrics(result: RunResult) -> dict:
     names = sc.vehicle_names
     tol = sc.formation.tolerance
     errors, mask = rec.error[:m], settling_mask(result)
+    counters = rec.counters
     return {
         "scenario": sc.name,
         "plant": sc.plant.kind,
@@ -91,13 +92,13 @@ def compute_metrics(result: RunResult) -> dict:
         "recoveries": _recovery_entries(result, errors, mask),
         "drops": [{"k": d.k, "vehicle": names[d.vehicle - 1]} for d in result.drops],
         "mpc": _mpc_counters(result),
-        "lan": result.lan.summary(int(m)),
+        "lan": counters.lan.as_dict(len(names), int(m), counters.lan_capacity),
         "localization": localization_metrics(result),
         "formation_error": formation_error_metrics(result),
         "surface": {
-            "emergences": sum(a.surface.emersions for a in result.agents),
-            "wan_contacts": len(result.wan.position_reports) if result.wan else 0,
-            "tasks_delivered": sorted((result.wan.delivered if result.wan else {}).items()),
+            "emergences": sum(counters.emersions),
+            "wan_contacts": counters.wan_contacts,
+            "tasks_delivered": sorted(counters.tasks_delivered.items()),
         },
     }
 
@@ -164,7 +165,7 @@ def _recovery_entries(result: RunResult, errors, mask) -> list[dict]:
 
 def _mpc_counters(result: RunResult) -> dict:
     """FORMCTRL's solver counters summed over the fleet, and its solve times."""
-    stats = [a.formctrl.stats for a in result.agents]
+    stats = result.record.counters.formctrl
     solve_ms = [t for s in stats for t in s.solve_ms]
     return {
         "solves": sum(s.solves for s in stats),
@@ -213,7 +214,9 @@ def localization_metrics(result: RunResult) -> dict | None:
                 rel.append(float(np.sum((true_off - est_off) ** 2)))
     nees = rec.nees[:m][np.isfinite(rec.nees[:m])]
     dims = rec.nees_dim[:m][np.isfinite(rec.nees[:m])]
-    locs = [a.loc for a in result.agents if a.loc is not None]
+    counters = rec.counters
+    gps_fixes = [g for g in counters.gps_fixes if g is not None]
+    guard_fired = [g for g in counters.guard_fired if g is not None]
     return {
         "filter": result.scenario.localization.filter,
         "rmse_position": {
@@ -223,9 +226,9 @@ def localization_metrics(result: RunResult) -> dict | None:
         "rmse_relative": float(np.sqrt(np.mean(rel))) if rel else None,
         "nees_mean": float(np.mean(nees)) if nees.size else None,
         "nees_dimension_mean": float(np.mean(dims)) if dims.size else None,
-        "gps_fixes": max((loc.gps_fixes for loc in locs), default=0),
-        "emergences": sum(a.surface.emersions for a in result.agents),
-        "divergence_guard_fired": sum(loc.guard_fired for loc in locs),
+        "gps_fixes": max(gps_fixes, default=0),
+        "emergences": sum(counters.emersions),
+        "divergence_guard_fired": sum(guard_fired),
         "units": "formation units",
     }
 

@@ -9,7 +9,7 @@ projection coordinates of the mission's grid mapping (``crs``) and as latitude a
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -142,6 +142,28 @@ class FleetSample:
     nees_dim: int = 0
 
 
+@dataclass
+class FunctionCounters:
+    """What the paper's functions counted over a run, handed to the record as the run ends.
+
+    Per agent (vehicle order): FORMCTRL's solver counters and solve times (``formctrl``,
+    :class:`~uuvsim.agent.formctrl.FormctrlStats`), SURFACE's emersions, LOC's GPS fixes and
+    divergence-guard firings (None without LOC); LANCOM's traffic (``lan``,
+    :class:`~uuvsim.network.lan.LanStats`) and the channel's capacity [bytes per agent per
+    sample, None: unlimited]; WANCOM's contacts and the TASK changes delivered (task id ->
+    sample).
+    """
+
+    formctrl: list
+    emersions: list[int]
+    gps_fixes: list[int | None]
+    guard_fired: list[int | None]
+    lan: object
+    lan_capacity: float | None
+    wan_contacts: int = 0
+    tasks_delivered: dict = field(default_factory=dict)
+
+
 # yaw of the paper's convention: from east (the rest orientation), positive nose to port
 _YAW = {"standard_name": "platform_yaw_fore_port"}
 _POSITION = {"grid_mapping": "crs"}
@@ -202,6 +224,7 @@ class RunRecord:
         self.v0_delay = np.zeros(samples)  # samples V0 is behind its fixed schedule
         self.nees_dim = np.zeros(samples, dtype=np.int32)  # its dimension (3 per pair)
         self.loc = None  # FilterJournal: what each agent's LOC filter took from the LAN
+        self.counters: FunctionCounters | None = None  # set as the run ends
 
     def add_filter_inputs(self, k: int, steps: dict, main: int | None) -> None:
         """Store what the LOC filters took at ``k``.

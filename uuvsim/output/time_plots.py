@@ -175,20 +175,14 @@ def plot_depth(result, path) -> Path | None:
 
 def bytes_per_sample(result) -> np.ndarray:
     """Mean bytes each agent sent per formation sample, shape (n,)."""
-    lan = result.lan
-    stats = getattr(lan, "stats", None)
-    by_sender = getattr(stats, "bytes_by_sender", None)
-    if by_sender is None:
-        by_sender = getattr(lan, "bytes_by_sender", {})  # older Lan kept it on itself
+    by_sender = result.record.counters.lan.bytes_by_sender
     n, m = len(result.record.names), max(result.record.samples, 1)
     return np.array([by_sender.get(i, 0) / m for i in range(1, n + 1)], float)
 
 
 def _capacity(result) -> float | None:
     """Bytes one agent can send per sample on the channel, if the channel has a limit."""
-    channel = getattr(result.lan, "channel", None)
-    limit = getattr(channel, "capacity_bytes_per_sample", None)
-    return limit() if callable(limit) else None
+    return result.record.counters.lan_capacity
 
 
 def plot_lan(result, path) -> Path:
