@@ -2,8 +2,10 @@
 
 The controllers own their input: a plant hands LOWCTRL one row of :data:`FLIGHT_FIELDS` per
 vehicle and sample (SI units, angles in rad, depth positive down; velocities in the world frame,
-"water" relative to the current (east, north)), and the compiled loops read it by the indices
-below.
+"water" through the water, "ground" over the ground), and the compiled loops read it by the
+indices below. What the vehicle's instruments and flight model give: the current is not among
+them (a glider knows it only from its GPS fixes:
+:meth:`controllers.lowctrl.GliderLowctrl.set_current`).
 """
 
 from __future__ import annotations
@@ -12,9 +14,9 @@ from __future__ import annotations
 FLIGHT_FIELDS = (
     "depth", "pitch", "heading", "yaw_rate", "speed_through_water",
     "water_x", "water_y", "water_z", "ground_x", "ground_y",
-    "current_x", "current_y", "rudder", "battery", "pump_cc",
+    "rudder", "battery", "pump_cc",
 )  # fmt: skip
 
 # Where the flight data has each entry.
 (DEPTH, PITCH, HEADING, YAW_RATE, SPEED, WATER_X, WATER_Y, WATER_Z, GROUND_X, GROUND_Y,
- CURRENT_X, CURRENT_Y, RUDDER, BATTERY, PUMP_CC) = range(len(FLIGHT_FIELDS))  # fmt: skip
+ RUDDER, BATTERY, PUMP_CC) = range(len(FLIGHT_FIELDS))  # fmt: skip

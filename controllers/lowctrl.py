@@ -11,7 +11,8 @@ sample time (``dt``, a divisor of Ts) with the glider's three actuators:
   moments (trim asymmetry, sheared currents). Gains are scheduled on the speed through water,
   since the rudder's yaw rate per radian grows with it. With ``track = "course"`` the loop
   instead steers the course over ground: the heading reference is the water-relative direction
-  that, with the vehicle's current estimate, gives the wanted ground track.
+  that, with the current the vehicle knows from its GPS fixes (:meth:`GliderLowctrl.set_current`),
+  gives the wanted ground track.
 * **Horizontal speed** (buoyancy engine, with the pitch held by the moving mass). The pump
   magnitude is the steady-glide feed-forward ``(v / k_h)^2`` (speed ∝ √buoyancy) plus a PI on
   the horizontal speed through the water; the sign of the pump follows the dive or climb. The
@@ -241,7 +242,6 @@ class GliderLowctrl:
         st["cmd_rudder"], st["cmd_battery"], st["cmd_pump"] = (
             f[core.RUDDER], f[core.BATTERY], f[core.PUMP_CC]
         )  # fmt: skip
-        st["current_x"], st["current_y"] = f[core.CURRENT_X], f[core.CURRENT_Y]  # first reading
         st["mode"] = core.DIVE if f[core.DEPTH] < lower else core.CLIMB
         st["band_upper"], st["band_lower"] = self.depth_band
         st["v_filtered"] = st["pitch_last"] = np.nan
@@ -292,6 +292,18 @@ class GliderLowctrl:
         if self.fault is None:
             return True, True
         return False, self.fault.recoverable
+
+    def set_current(self, drift) -> None:
+        """Take the current the vehicle knows: its drift per sample, formation units (x, y).
+
+        A glider cannot measure the current under water; it learns the depth-averaged current
+        from its GPS fixes against its dead reckoning (LOC's drift estimate). With ``track =
+        "course"`` LOWCTRL flies through the water the course over ground less this current;
+        until it is told one it assumes still water.
+        """
+        per_second = self.units.length_m / self.units.sample_s
+        st = self._state[0]
+        st["current_x"], st["current_y"] = (float(c) * per_second for c in drift)
 
     def set_setpoint(self, setpoint, depth_target_m=None, emergency: bool = False) -> np.ndarray:
         """Take FORMCTRL's setpoint for the next sample and return the control applied.

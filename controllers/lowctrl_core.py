@@ -23,8 +23,6 @@ from numba import njit
 from controllers import flight_data, pitch
 from controllers.flight_data import (
     BATTERY,
-    CURRENT_X,
-    CURRENT_Y,
     DEPTH,
     GROUND_X,
     GROUND_Y,
@@ -42,7 +40,6 @@ from controllers.numba_cache import drop_stale
 from controllers.pitch import pitch_pid
 
 MIN_SPEED = 0.05  # m/s, below this the speed schedule and the rudder feed-forward saturate
-CURRENT_TAU = 60.0  # s, time constant of the low-pass current estimate
 INFLECT_TOL_CC = 20.0  # cc, the pump is "reversing" until this close to its command
 # The movement LOWCTRL predicts for the coming sample (see ``predict_forward``): the horizontal
 # speed through the water follows the steady glide of the pump volume with this lag (vehicle
@@ -61,7 +58,7 @@ DIVE, CLIMB, SURFACE, SURFACED = range(4)
 STATE = np.dtype(
     [
         ("cmd_rudder", "f8"), ("cmd_battery", "f8"), ("cmd_pump", "f8"),  # rad, m, cc
-        ("current_x", "f8"), ("current_y", "f8"),  # m/s, low-pass current estimate
+        ("current_x", "f8"), ("current_y", "f8"),  # m/s, the current the vehicle knows
         ("heading_i", "f8"),  # rad s, heading-error integral
         ("speed_i", "f8"),  # m, speed-error integral
         ("v_filtered", "f8"),  # m/s, pre-filtered speed reference, NaN before the first
@@ -315,9 +312,6 @@ def _sample(s, g, f, dt, out):
 
 @njit(cache=True)
 def _tick_one(s, g, f, dt, out):
-    alpha = min(dt / CURRENT_TAU, 1.0)
-    s.current_x += alpha * (f[CURRENT_X] - s.current_x)
-    s.current_y += alpha * (f[CURRENT_Y] - s.current_y)
     _update_mode(s, g, f)
     rudder = _rudder(s, g, f, dt)
     battery, pump = _vertical(s, g, f, dt)

@@ -41,6 +41,17 @@ def test_30_deg_course_step_in_a_cross_current_settles(gains):
     assert abs(f.steady_state_error) < 1.5
 
 
+def test_course_tracking_flies_against_the_current_it_is_told_not_the_true_one(gains):
+    # LOWCTRL reads no current from the plant: told still water in a 0.1 m/s cross current it
+    # crabs only as far as the integral takes it; told the current it holds the course sooner
+    args = dict(current=(0.0, 0.1), track="course", physics_dt=DT, pre=30.0, run=60.0)
+    t, told = heading_step(gains, 30.0, **args)
+    _, unaware = heading_step(gains, 30.0, known_current=(0.0, 0.0), **args)
+    late = t > 30.0
+    assert np.abs(told[late] - 30.0).max() < 1.5
+    assert np.abs(unaware[late] - 30.0).mean() > 2 * np.abs(told[late] - 30.0).mean()
+
+
 def test_a_speed_step_inside_the_envelope_is_tracked(gains):
     t, y, v0 = speed_step(gains, 0.05, physics_dt=DT, pre=90.0, run=120.0)
     f = step_figures(t, y, 0.05, settling=0.1)

@@ -153,9 +153,9 @@ def test_flight_data_agrees_with_the_vehicle_state():
         "speed_through_water": s.speed_through_water, "water_x": s.velocity_water[0],
         "water_y": s.velocity_water[1], "water_z": s.velocity_water[2],
         "ground_x": s.velocity_ground[0], "ground_y": s.velocity_ground[1],
-        "current_x": s.current[0], "current_y": s.current[1], "rudder": s.rudder,
-        "battery": s.battery, "pump_cc": s.pump_cc,
+        "rudder": s.rudder, "battery": s.battery, "pump_cc": s.pump_cc,
     }  # fmt: skip
+    assert set(expected) == set(FLIGHT_FIELDS)  # and no current: LOWCTRL cannot read the truth
     assert s.speed_through_water > 0.1 and abs(s.pitch) > 0.1  # a real glide, not a rest state
     for name, value in expected.items():
         assert f[name] == pytest.approx(value, abs=1e-12), name

@@ -4,8 +4,8 @@ import numpy as np
 import pytest
 
 from controllers.lowctrl import GliderLowctrl, load_gains
-from uuvsim import tune as T
 from uuvsim.plant.mujoco import MujocoPlant
+from uuvsim.tools import tune as T
 from uuvsim.units import FormationUnits
 
 

@@ -53,6 +53,9 @@ class KinematicLowctrl:
             return True, True
         return False, self.fault.recoverable
 
+    def set_current(self, drift) -> None:
+        """The current the vehicle knows; the kinematic vehicle flies its movement over ground."""
+
     def set_setpoint(self, setpoint, depth_target: float, emergency: bool = False) -> np.ndarray:
         """Take this sample's setpoint; return the control applied (normalised).
 

@@ -186,7 +186,8 @@ class Agent:
     config : AgentConfig
         FORMCTRL's settings, the LAN delay, ESCAPE, the WAN.
     lowctrl : object
-        The vehicle's LOWCTRL (``set_setpoint``, ``tick``, ``health``, ``fault``).
+        The vehicle's LOWCTRL (``set_current``, ``set_setpoint``, ``tick``, ``health``,
+        ``fault``).
     localization : Localization, optional
         LOC; None when the agent navigates on truth-level sensors.
     modem : Modem, optional
@@ -302,6 +303,9 @@ class Agent:
         """Step (6): hand the decided setpoint and depth to LOWCTRL and say what was done."""
         k, nav, messages = decision.k, decision.nav, decision.messages
         setpoint, plan = decision.setpoint, decision.plan
+        if self.loc is not None:
+            # the drift LOC estimated from the fleet's GPS fixes, for course tracking
+            self.lowctrl.set_current(self.loc.nav_drift)
         applied = self.lowctrl.set_setpoint(setpoint, decision.depth_target, decision.emergency)
         self.formctrl.note_applied(applied)
         if self.giveway is not None:

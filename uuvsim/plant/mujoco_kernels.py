@@ -232,8 +232,7 @@ def flight_data(qpos, qvel, a, d, rudder_q, battery_q, current, pump_cc, out):
     out[4] = np.sqrt(wx * wx + wy * wy + wz * wz)
     out[5], out[6], out[7] = wx, wy, wz
     out[8], out[9] = qvel[d], qvel[d + 1]
-    out[10], out[11] = current[0], current[1]
-    out[12], out[13], out[14] = qpos[rudder_q], qpos[battery_q], pump_cc
+    out[10], out[11], out[12] = qpos[rudder_q], qpos[battery_q], pump_cc
 
 
 @njit(cache=True)

@@ -475,12 +475,14 @@ def heading_step(
     run: float = HEADING_RUN,
     physics_dt: float = PHYSICS_DT,
     pre: float = PRE_STEP,
+    known_current: tuple[float, float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """A heading (or course) step flown by LOWCTRL on the MuJoCo glider.
 
     The glider dives from 20 m heading east at its trim speed; after ``pre`` seconds the
     reference steps by ``step_deg``. Returns time after the step [s] and the heading (course)
-    change [deg].
+    change [deg]. ``known_current`` [m/s] is the current LOWCTRL is told (default: the true
+    one, as after a surfacing in this steady water).
     """
     field = CurrentField.from_config({"kind": "uniform", "u": current[0], "v": current[1]})
     plant = MujocoPlant(
@@ -494,6 +496,8 @@ def heading_step(
     )
     speed = gains.speed.k_horizontal * np.sqrt(TRIM_PUMP_CC)
     ctrl.set_reference(0.0, speed)
+    known = np.asarray(current if known_current is None else known_current, float)
+    ctrl.set_current(known * ctrl.units.sample_s / ctrl.units.length_m)
 
     def measure():
         s = plant.vehicle_state(0)
