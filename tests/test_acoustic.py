@@ -57,7 +57,7 @@ def test_lan_counts_losses_and_bytes_per_agent():
     lan.positions = positions((0, 0), (100, 0), (0, 100))
     for k in range(200):
         lan.send(k, 1, [Prediction(1, k, np.zeros((5, 3)))])
-    summary = lan.summary(200)
+    summary = lan.stats.as_dict(3, 200, lan.channel.capacity_bytes_per_sample())
     assert summary["messages_sent"] == 200
     delivered = sum(
         len([m for m in lan.deliver(k, r) if m.sender == 1]) for k in range(201) for r in (2, 3)

@@ -1,4 +1,4 @@
-"""Fleets other than the paper's: random fleets, standstill, a tree that deadlocked (issue 15)."""
+"""Fleets other than the paper's: random fleets, standstill, a tree that deadlocked."""
 
 import numpy as np
 import pytest

@@ -17,7 +17,7 @@ DT = 0.05  # s, physics step; results agree with 0.02 s to 0.1 %
 
 @pytest.fixture(scope="module")
 def glides():
-    """The glides the issue asks for, each flown once."""
+    """The glides checked against the flight model, each flown once."""
     return {cc: fly_steady_glide(26.0, cc, timestep=DT) for cc in (100, 230, -230, 450)}
 
 

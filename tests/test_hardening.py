@@ -1,4 +1,4 @@
-"""Hardened inputs: scenario errors, a NaN in the loop and Ctrl-C end cleanly (issue 7).
+"""Hardened inputs: scenario errors, a NaN in the loop and Ctrl-C end cleanly.
 
 - a property-based test (hypothesis) mutates the paper scenario and checks that ``uuvsim run``
   either runs it or ends with exit code 2 and one line naming the file and the field;

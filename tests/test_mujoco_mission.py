@@ -1,4 +1,4 @@
-"""The Sect. 5 mission flown by MuJoCo gliders, shortened for CI (issue 4).
+"""The Sect. 5 mission flown by MuJoCo gliders, shortened for CI.
 
 The first 82 samples of ``scenarios/paper_sect5_mujoco.toml``: the fleet forms up, f1 silences
 V2's modem (no reconfiguration), f2 freezes V1 at k = 55 and the fleet rearranges at k = 60 and

@@ -1,4 +1,4 @@
-"""The paper's Sect. 5 reproduced on the kinematic plant (issue: the coordination core)."""
+"""The paper's Sect. 5 reproduced on the kinematic plant."""
 
 import numpy as np
 

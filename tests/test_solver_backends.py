@@ -86,7 +86,7 @@ def record_settings():
     return Supervisor(load_scenario(scenario_path("paper_sect5"))).task().mpc
 
 
-def test_compare_solvers_reports_the_issue_fields(problems):
+def test_compare_solvers_reports_speed_and_agreement_fields(problems):
     out = compare_solvers(problems[:20], "sqp", "ipopt")
     for key in ("median_ms", "p99_ms", "baseline_median_ms", "speedup", "max_cost_rel_diff"):
         assert key in out

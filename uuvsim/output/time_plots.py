@@ -131,14 +131,19 @@ def plot_formation_error(result, path) -> Path:
     # Errors span four decades (settled ~1e-3, a stopped leader ~1): a log axis shows both.
     ax.set_yscale("log")
     ax.set_ylim(bottom=ERROR_FLOOR * units.length_m)
-    ax.set_xlabel("time [s]")
     ax.set_ylabel("formation error [m]")
-    ax.set_xlim(t[0], t[-1] if m > 1 else 1.0)
-    ax.set_title(f"{result.scenario.name}: formation error (faint: in fault)")
+    return _save_against_time(fig, ax, result, t, "formation error (faint: in fault)", path)
+
+
+def _save_against_time(fig, ax, result, t, title: str, path) -> Path:
+    """Finish a figure against time (axis, title, grid, the vehicles' key) and write it."""
+    ax.set_xlabel("time [s]")
+    ax.set_xlim(t[0], t[-1] if len(t) > 1 else 1.0)
+    ax.set_title(f"{result.scenario.name}: {title}")
     ax.grid(alpha=0.3)
-    vehicle_key(fig, ax, rec.names)
+    vehicle_key(fig, ax, result.record.names)
     fig.savefig(path)
-    plt.close(fig)
+    _pyplot().close(fig)
     return Path(path)
 
 
@@ -162,15 +167,8 @@ def plot_depth(result, path) -> Path | None:
         ax.plot(t, np.asarray(depth)[:m, i], color=colours[i], lw=1.2, label=name)
     _mark_events(ax, result)
     ax.invert_yaxis()  # depth positive down, drawn down
-    ax.set_xlabel("time [s]")
     ax.set_ylabel("depth [m]")
-    ax.set_xlim(t[0], t[-1] if m > 1 else 1.0)
-    ax.set_title(f"{result.scenario.name}: depth")
-    ax.grid(alpha=0.3)
-    vehicle_key(fig, ax, rec.names)
-    fig.savefig(path)
-    plt.close(fig)
-    return Path(path)
+    return _save_against_time(fig, ax, result, t, "depth", path)
 
 
 def bytes_per_sample(result) -> np.ndarray:

@@ -70,7 +70,7 @@ EPS_STATE = 1e-6  # finite-difference step of the states (m, rad, m/s, rad/s)
 EPS_INPUT = (1e-4, 1e-5, 0.01)  # and of the inputs (rad, m, cc): below one physics step's rate
 PITCH_GAINS = PitchGains(kp=0.03, ki=0.004, kd=0.1, glide_pitch_deg=GLIDE_PITCH_DEG)
 
-HEADING_STEP_DEG = 30.0  # deg, the step of the issue
+HEADING_STEP_DEG = 30.0  # deg, the heading step the design is checked with
 SPEED_STEP = 0.05  # m/s, up from the trim speed: inside the envelope
 HEADING_RUN = 120.0  # s, flown after the heading step
 SPEED_RUN = 240.0  # s, flown after the speed step
@@ -383,6 +383,26 @@ def step_figures(
     )
 
 
+def _worst_margins(loops: list) -> tuple[float, float, float] | None:
+    """The smallest gain and phase margins and the highest crossover of ``loops``.
+
+    None if one of them is unstable in closed loop.
+    """
+    worst_gm, worst_pm, wc = np.inf, np.inf, 0.0
+    for loop in loops:
+        if not _closed_loop_stable(loop):
+            return None
+        gm, pm, w = margins(loop)
+        worst_gm, worst_pm, wc = min(worst_gm, gm), min(worst_pm, pm), max(wc, w)
+    return worst_gm, worst_pm, wc
+
+
+def _judged(worst: tuple, figures: StepFigures, t, y) -> dict:
+    """What a candidate is judged by: its worst margins, its linear step and that step."""
+    gm, pm, wc = worst
+    return {"gm": gm, "pm": pm, "wc": wc, "figures": figures, "response": (t, y)}
+
+
 def _heading_candidates(
     channels: dict, dt: float, grid: tuple, targets: DesignTargets
 ) -> list[dict]:
@@ -390,15 +410,9 @@ def _heading_candidates(
     found = []
     for kp, kd, ti in itertools.product(*grid):
         ki = kp / ti
-        worst_gm, worst_pm, wc, ok = np.inf, np.inf, 0.0, True
-        for p_psi, p_r in channels.values():
-            loop = _pi(kp, ki, dt) * p_psi + kd * p_r
-            if not _closed_loop_stable(loop):
-                ok = False
-                break
-            gm, pm, w = margins(loop)
-            worst_gm, worst_pm, wc = min(worst_gm, gm), min(worst_pm, pm), max(wc, w)
-        if not ok or not targets.meets(worst_gm, worst_pm, wc):
+        loops = [_pi(kp, ki, dt) * p_psi + kd * p_r for p_psi, p_r in channels.values()]
+        worst = _worst_margins(loops)
+        if worst is None or not targets.meets(*worst):
             continue
         p_psi, p_r = channels["dive"]
         loop = _pi(kp, ki, dt) * p_psi + kd * p_r
@@ -407,18 +421,7 @@ def _heading_candidates(
         figures = step_figures(t, y, HEADING_STEP_DEG)
         if figures.overshoot > targets.overshoot_pct or not np.isfinite(figures.settling_time):
             continue
-        found.append(
-            {
-                "kp": kp,
-                "kd": kd,
-                "ki": ki,
-                "gm": worst_gm,
-                "pm": worst_pm,
-                "wc": wc,
-                "figures": figures,
-                "response": (t, y),
-            }
-        )
+        found.append({"kp": kp, "kd": kd, "ki": ki, **_judged(worst, figures, t, y)})
     found.sort(key=lambda c: (c["figures"].settling_time, c["figures"].rise_time))
     return found
 
@@ -430,15 +433,8 @@ def _speed_candidates(
     found = []
     for kp, ti, tau in itertools.product(*grid):
         ki = kp / ti
-        worst_gm, worst_pm, wc, ok = np.inf, np.inf, 0.0, True
-        for p_v in channels.values():
-            loop = _pi(kp, ki, dt) * p_v
-            if not _closed_loop_stable(loop):
-                ok = False
-                break
-            gm, pm, w = margins(loop)
-            worst_gm, worst_pm, wc = min(worst_gm, gm), min(worst_pm, pm), max(wc, w)
-        if not ok or not targets.meets(worst_gm, worst_pm, wc):
+        worst = _worst_margins([_pi(kp, ki, dt) * p_v for p_v in channels.values()])
+        if worst is None or not targets.meets(*worst):
             continue
         p_v = channels["dive"]
         c = _pi(kp, ki, dt)
@@ -447,18 +443,7 @@ def _speed_candidates(
         figures = step_figures(t, y, SPEED_STEP, SPEED_SETTLING)
         if figures.overshoot > targets.overshoot_pct or not np.isfinite(figures.settling_time):
             continue
-        found.append(
-            {
-                "kp": kp,
-                "ki": ki,
-                "tau": tau,
-                "gm": worst_gm,
-                "pm": worst_pm,
-                "wc": wc,
-                "figures": figures,
-                "response": (t, y),
-            }
-        )
+        found.append({"kp": kp, "ki": ki, "tau": tau, **_judged(worst, figures, t, y)})
     found.sort(key=lambda c: (c["figures"].settling_time, c["figures"].rise_time))
     return found
 
@@ -471,7 +456,6 @@ def heading_step(
     step_deg: float = HEADING_STEP_DEG,
     current: tuple[float, float] = (0.0, 0.0),
     track: str = "heading",
-    vehicle: str = "slocum",
     run: float = HEADING_RUN,
     physics_dt: float = PHYSICS_DT,
     pre: float = PRE_STEP,
@@ -486,7 +470,7 @@ def heading_step(
     """
     field = CurrentField.from_config({"kind": "uniform", "u": current[0], "v": current[1]})
     plant = MujocoPlant(
-        [("glider", vehicle, 0.0, 0.0, 0.0, 20.0)],
+        [("glider", gains.vehicle, 0.0, 0.0, 0.0, 20.0)],
         field,
         timestep=physics_dt,
         seabed_depth=SEABED,
@@ -520,7 +504,6 @@ def heading_step(
 def speed_step(
     gains: Gains,
     step: float = SPEED_STEP,
-    vehicle: str = "slocum",
     run: float = SPEED_RUN,
     physics_dt: float = PHYSICS_DT,
     pre: float = PRE_STEP * 2,
@@ -531,7 +514,7 @@ def speed_step(
     the step [m/s], and that starting speed.
     """
     plant = MujocoPlant(
-        [("glider", vehicle, 0.0, 0.0, 0.0, 20.0)], timestep=physics_dt, seabed_depth=SEABED
+        [("glider", gains.vehicle, 0.0, 0.0, 0.0, 20.0)], timestep=physics_dt, seabed_depth=SEABED
     )
     ctrl = GliderLowctrl(plant, 0, FormationUnits(), gains=gains, depth_band=(10.0, SEABED - 100))
     v0 = gains.speed.k_horizontal * np.sqrt(TRIM_PUMP_CC)
@@ -620,7 +603,7 @@ def tune(
         chosen["response"], nonlinear[:2],
     )  # fmt: skip
     stage("checking the speed loop with a step on MuJoCo")
-    t, y, _ = speed_step(gains, vehicle=vehicle)
+    t, y, _ = speed_step(gains)
     speed = Loop(
         sp["gm"], sp["pm"], sp["wc"], sp["figures"],
         step_figures(t, y, SPEED_STEP, SPEED_SETTLING), sp["response"], (t, y),
@@ -668,7 +651,7 @@ def _first_nonlinear_pass(candidates: list, design: tuple, targets: DesignTarget
     vehicle = design[0]
     for cand in candidates:
         gains = _gains(vehicle, design[1], cand, *design[2:])
-        t, y = heading_step(gains, vehicle=vehicle)
+        t, y = heading_step(gains)
         figures = step_figures(t, y, HEADING_STEP_DEG)
         if figures.overshoot <= targets.nonlinear_overshoot_pct and np.isfinite(
             figures.settling_time

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 MIN_PHASE_MARGIN_DEG = 55.0  # deg, worst over dive and climb
 MIN_GAIN_MARGIN_DB = 8.0  # dB, worst over dive and climb
 MAX_LINEAR_OVERSHOOT = 5.0  # %, of the linear step
-MAX_NONLINEAR_OVERSHOOT = 8.0  # %, of the 30 deg step on the MuJoCo plant (the issue allows 10)
+MAX_NONLINEAR_OVERSHOOT = 8.0  # %, of the 30 deg step on the MuJoCo plant (10 % the limit)
 
 
 @dataclass(frozen=True)
