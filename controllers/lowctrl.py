@@ -67,6 +67,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from controllers import lowctrl_core as core
+from controllers.angles import wrap
 from controllers.flight_data import FLIGHT_FIELDS
 
 GAINS_DIR = Path(__file__).resolve().parent / "gains"  # committed default gains, per vehicle
@@ -415,7 +416,7 @@ class GliderLowctrl:
         """The reference: from ``start`` to ``heading`` over ``duration`` s, at ``speed``."""
         st = self._state[0]
         st["ref0"] = start
-        st["ref_turn"] = core.wrap(heading - start)
+        st["ref_turn"] = wrap(heading - start)
         st["ref_span"] = max(float(duration), 0.0)
         st["ref_t"] = 0.0
         st["speed_ref"] = float(speed)

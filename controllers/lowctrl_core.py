@@ -20,7 +20,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from controllers import flight_data, pitch
+from controllers import angles, flight_data, pitch
+from controllers.angles import wrap
 from controllers.flight_data import (
     BATTERY,
     DEPTH,
@@ -86,12 +87,6 @@ GAINS = np.dtype(
         ("course", "i8"),  # 1: steer the course over ground, 0: the hull heading
     ]
 )  # fmt: skip
-
-
-@njit(cache=True)
-def wrap(angle):
-    """Angle in (-pi, pi]."""
-    return np.arctan2(np.sin(angle), np.cos(angle))
 
 
 @njit(cache=True)
@@ -333,4 +328,4 @@ def _failed_one(s, f, out):
     out[0], out[1], out[2] = s.cmd_rudder, s.cmd_battery, s.cmd_pump
 
 
-drop_stale(tick, __file__, [pitch.__file__, flight_data.__file__])
+drop_stale(tick, __file__, [angles.__file__, pitch.__file__, flight_data.__file__])

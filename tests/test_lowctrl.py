@@ -399,3 +399,12 @@ def test_the_applied_movement_of_a_surfacing_is_the_one_flown():
         applied, flown = applied[0], track[0] / units.length_m
         assert abs(applied - flown) < 0.03 + 0.2 * abs(0.1 - flown), (target, applied, flown)
     assert ctrl.mode == "dive"
+
+
+def test_the_compiled_wrap_is_the_reference_wrap_off_minus_pi():
+    from controllers.angles import wrap, wrap_angle
+
+    angles = np.random.default_rng(3).uniform(-20.0, 20.0, 2000)
+    compiled = np.array([wrap(a) for a in angles])
+    assert np.abs(compiled - wrap_angle(angles)).max() < 1e-12
+    assert wrap(np.pi) == pytest.approx(np.pi) and wrap_angle(np.pi) == pytest.approx(-np.pi)

@@ -8,6 +8,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from controllers.angles import wrap_angle
+
+__all__ = ["displacement", "formation_step", "rotation", "unicycle_step", "wrap_angle"]
+
 
 def rotation(alpha: float) -> np.ndarray:
     """T(alpha): the paper's world-to-body rotation, a 3x3 matrix acting on (x, y, theta).
@@ -24,14 +28,6 @@ def rotation(alpha: float) -> np.ndarray:
     """
     c, s = np.cos(alpha), np.sin(alpha)
     return np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def wrap_angle(angle):
-    """Wrap an angle (or an array of angles) to [-pi, pi).
-
-    The one wrap of the package: FORMCTRL's displacements, the sensors and LOC's innovations.
-    """
-    return (np.asarray(angle) + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def unicycle_step(q: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -55,10 +51,12 @@ def unicycle_step(q: np.ndarray, u: np.ndarray) -> np.ndarray:
 def displacement(q_other: np.ndarray, q_self: np.ndarray) -> np.ndarray:
     """d^{ji} = T(theta^i)(q^j - q^i): vehicle j's configuration seen from vehicle i's frame.
 
-    ``q_other`` is one configuration (3,) or several (m, 3), seen from the one ``q_self``.
+    ``q_other`` is one configuration (3,) or several (m, 3), seen from the one ``q_self`` (3,)
+    or, row by row, from as many (m, 3).
     """
-    diff = np.asarray(q_other, float) - np.asarray(q_self, float)
-    c, s = np.cos(q_self[2]), np.sin(q_self[2])
+    q_self = np.asarray(q_self, float)
+    diff = np.asarray(q_other, float) - q_self
+    c, s = np.cos(q_self[..., 2]), np.sin(q_self[..., 2])
     dx, dy = diff[..., 0], diff[..., 1]
     return np.stack([c * dx + s * dy, -s * dx + c * dy, wrap_angle(diff[..., 2])], axis=-1)
 

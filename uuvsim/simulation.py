@@ -47,7 +47,7 @@ from uuvsim.plant.currents import CurrentField
 from uuvsim.plant.kinematic import KinematicPlant
 from uuvsim.sensors import PerfectSensors, VehicleSensors
 from uuvsim.supervisor.mission import VirtualLeader
-from uuvsim.supervisor.task import MissionPlan, Supervisor
+from uuvsim.supervisor.task import MissionPlan, Supervisor, apply_mission_update
 from uuvsim.units import FormationUnits
 
 log = logging.getLogger(__name__)
@@ -535,10 +535,7 @@ class Simulation:
         applied = {u.task_id: u for a in self.agents for u in a.applied_updates}
         for upd in applied.values():
             if upd.effective_k == k:
-                if upd.v0_speed is not None:
-                    self.v0.change_speed(k, upd.v0_speed)
-                if upd.formation_scale is not None:
-                    self.tree = self.tree.scaled(upd.formation_scale)
+                self.tree = apply_mission_update(upd, k, self.v0, self.tree)
 
     def _counters(self) -> FunctionCounters:
         """A copy of what each function counted, for the record (metrics read it there)."""

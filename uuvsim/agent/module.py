@@ -45,7 +45,7 @@ from uuvsim.network.messages import (
     Prediction,
 )
 from uuvsim.sensors import Readings
-from uuvsim.supervisor.task import MissionPlan
+from uuvsim.supervisor.task import MissionPlan, apply_mission_update
 
 #: Weight of the clearance from a neighbour's path when its plan is stale, relative to a fresh
 #: one's (the "reachable" collision constraint)
@@ -407,10 +407,7 @@ class Agent:
         for task_id in sorted(self.knowledge.mission_updates):
             upd = self.knowledge.mission_updates[task_id]
             if upd.effective_k == k and upd not in self.applied_updates:
-                if upd.v0_speed is not None:
-                    self.v0.change_speed(k, upd.v0_speed)
-                if upd.formation_scale is not None:
-                    self.tree = self.tree.scaled(upd.formation_scale)
+                self.tree = apply_mission_update(upd, k, self.v0, self.tree)
                 self.applied_updates.append(upd)
 
     # -- FTC ----------------------------------------------------------------------------------

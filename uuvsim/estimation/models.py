@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from uuvsim.errors import UserError
-from uuvsim.kinematics import rotation, wrap_angle  # noqa: F401  (re-exported)
+from uuvsim.kinematics import displacement, rotation, wrap_angle  # noqa: F401  (re-exported)
 
 #: Kinds of scalar measurement, used to key the adaptive noise estimates.
 RANGE, HEADING, GPS_X, GPS_Y = "range", "heading", "gps_x", "gps_y"
@@ -274,12 +274,7 @@ def displacements(q: np.ndarray, pairs: Sequence[tuple[int, int]]) -> np.ndarray
     """
     poses = np.reshape(q, (-1, 3))
     pairs_arr = np.asarray(pairs, dtype=int).reshape(-1, 2)
-    lead, foll = poses[pairs_arr[:, 0]], poses[pairs_arr[:, 1]]
-    diff = lead - foll
-    c, s = np.cos(foll[:, 2]), np.sin(foll[:, 2])
-    return np.column_stack(
-        [c * diff[:, 0] + s * diff[:, 1], -s * diff[:, 0] + c * diff[:, 1], wrap_angle(diff[:, 2])]
-    )
+    return displacement(poses[pairs_arr[:, 0]], poses[pairs_arr[:, 1]])
 
 
 def relative_offsets(q: np.ndarray, pairs: Sequence[tuple[int, int]]) -> np.ndarray:

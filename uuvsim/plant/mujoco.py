@@ -344,16 +344,18 @@ class MujocoPlant(Plant):
         profile = self.current.depth_profile()
         if profile is None or not mujoco_kernels.MJ_STEP_ADDRESS:
             return False
-        m, d = self.model, self.data
+        d = self.data
         tracking = self._track_xy is not None
         track_xy = self._track_xy if tracking else np.empty((0, 2))
         track_velocity = self._track_velocity if tracking else np.empty((0, 2))
+        clock = (self._t_target, d.time, self._hold_steps())
+        flight = (
+            self._lo, self._hi, self._battery_q, *(np.asarray(a, float) for a in profile),
+            track_xy, track_velocity,
+        )  # fmt: skip
         done, status, vehicle, self._t_target = mujoco_flight.fly(
-            int(ticks), float(dt), self._t_target, d.time, self._hold_steps(), *controller,
-            mujoco_kernels.MJ_STEP_ADDRESS, m._address, d._address, self._warnings,
-            self._unstable, self._lo, self._hi, self._battery_q,
-            *(np.asarray(a, float) for a in profile), track_xy, track_velocity,
-            *self.physics_arguments(),
+            int(ticks), float(dt), clock, controller, flight, self._engine(),
+            self.physics_arguments(),
         )  # fmt: skip
         self.time = d.time
         if status == mujoco_kernels.BAD_COMMAND:
@@ -563,6 +565,13 @@ class MujocoPlant(Plant):
         cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], d.time + ahead)
         self._current[:, 0], self._current[:, 1] = cu, cv
 
+    def _engine(self) -> tuple:
+        """MuJoCo as the compiled kernels call it: mj_step, the model, the data, the warnings."""
+        return (
+            mujoco_kernels.MJ_STEP_ADDRESS, self.model._address, self.data._address,
+            self._warnings, self._unstable,
+        )  # fmt: skip
+
     def physics_arguments(self) -> tuple:
         """The arguments of :func:`~uuvsim.plant.mujoco_kernels.apply_forces`, for compiled callers.
 
@@ -586,15 +595,12 @@ class MujocoPlant(Plant):
         self._hold_current(0.5 * steps * self.model.opt.timestep)
         m, d, args = self.model, self.data, self.physics_arguments()
         if mujoco_kernels.MJ_STEP_ADDRESS:
-            mujoco_kernels.advance_steps(
-                mujoco_kernels.MJ_STEP_ADDRESS, m._address, d._address,
-                self._warnings, self._unstable, steps, *args,
-            )  # fmt: skip
+            mujoco_kernels.advance_steps(self._engine(), steps, args)
             if self._warnings[self._unstable].any():  # raised on the last step too
                 self._check_warnings()
         else:
             for _ in range(steps):
-                mujoco_kernels.apply_forces(*args)
+                mujoco_kernels.apply_forces(args)
                 mujoco.mj_step(m, d)
             self._check_warnings()
 

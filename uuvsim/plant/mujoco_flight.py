@@ -25,7 +25,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from controllers import flight_data, lowctrl_core, pitch
+from controllers import angles, flight_data, lowctrl_core, pitch
 from controllers.lowctrl_core import tick_fleet
 from controllers.numba_cache import drop_stale
 from uuvsim.plant import hydrodynamics, mujoco_kernels
@@ -41,13 +41,7 @@ from uuvsim.plant.mujoco_kernels import (
 
 
 @njit(cache=True, nogil=True)
-def fly(
-    ticks, dt, t_target, time, hold, states, gains, flights, outs,
-    mj_step_address, model_address, data_address, warnings, unstable,
-    lo, hi, battery_q, profile_depth, profile_u, profile_v, track_xy, track_velocity,
-    qpos, qvel, ctrl, qfrc, timestep, qadr, dadr, rudder_q, act,
-    command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho,
-):  # fmt: skip
+def fly(ticks, dt, clock, controller, flight, engine, physics):
     """``ticks`` LOWCTRL samples of ``dt`` seconds, each followed by its physics steps.
 
     Parameters
@@ -56,6 +50,21 @@ def fly(
         LOWCTRL samples to fly.
     dt : float
         LOWCTRL sample time [s].
+    clock : tuple
+        ``(t_target, time, hold)``, below.
+    controller : tuple
+        ``(states, gains, flights, outs)``, below.
+    flight : tuple
+        ``(lo, hi, battery_q, profile_depth, profile_u, profile_v, track_xy, track_velocity)``.
+    engine : tuple
+        ``(mj_step_address, model_address, data_address, warnings, unstable)``, as
+        :func:`~uuvsim.plant.mujoco_kernels.advance_steps` takes it.
+    physics : tuple
+        :meth:`~uuvsim.plant.mujoco.MujocoPlant.physics_arguments`, whose ``current`` is the
+        held current, written here per stretch.
+
+    The entries:
+
     t_target, time : float
         The plant's clock: where its time should be (the sum of what it was asked to advance)
         and ``mjData.time``, which the kernel counts on as MuJoCo does to size each tick's
@@ -64,8 +73,6 @@ def fly(
         Physics steps per stretch of held current.
     states, gains, flights, outs
         The arguments of :func:`~controllers.lowctrl_core.tick_fleet` (the fleet's arrays).
-    mj_step_address, model_address, data_address, warnings, unstable
-        As :func:`~uuvsim.plant.mujoco_kernels.advance_steps` takes them.
     lo, hi : ndarray, shape (n, 3)
         The actuators' travel, which the commands are clipped to.
     battery_q : ndarray of int, shape (n,)
@@ -76,10 +83,6 @@ def fly(
     track_xy, track_velocity : ndarray, shape (n, 2) or (0, 2)
         The water track being integrated and the velocity through the water at its last
         point; empty if the plant is not tracking.
-    qpos, qvel, ctrl, qfrc, timestep, qadr, dadr, rudder_q, act
-        The first of :meth:`~uuvsim.plant.mujoco.MujocoPlant.physics_arguments`...
-    command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho
-        ... and the rest (``current`` is the held current, written here per stretch).
 
     Returns
     -------
@@ -88,6 +91,14 @@ def fly(
         (``BAD_COMMAND``, ``UNSTABLE_STEP``, ``NOT_FINITE``); the vehicle concerned or -1;
         where the plant's time should now be.
     """
+    t_target, time, hold = clock
+    states, gains, flights, outs = controller
+    lo, hi, battery_q, profile_depth, profile_u, profile_v, track_xy, track_velocity = flight
+    warnings, unstable = engine[3], engine[4]
+    qpos, qvel, timestep, qadr, dadr, rudder_q = (
+        physics[0], physics[1], physics[4], physics[5], physics[6], physics[7]
+    )  # fmt: skip
+    command, setpoint, current = physics[9], physics[10], physics[15]
     n = qadr.shape[0]
     for tick in range(ticks):
         flight_data_fleet(qpos, qvel, qadr, dadr, rudder_q, battery_q, current, setpoint, flights)
@@ -107,11 +118,7 @@ def fly(
                 depth = -(qpos[qadr[i] + 2] + half * qvel[dadr[i] + 2])
                 current[i, 0] = np.interp(depth, profile_depth, profile_u)
                 current[i, 1] = np.interp(depth, profile_depth, profile_v)
-            done = advance_steps(
-                mj_step_address, model_address, data_address, warnings, unstable, stretch,
-                qpos, qvel, ctrl, qfrc, timestep, qadr, dadr, rudder_q, act,
-                command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho,
-            )  # fmt: skip
+            done = advance_steps(engine, stretch, physics)
             for _ in range(done):
                 time += timestep  # mjData.time, counted as MuJoCo counts it (not readable here)
             if unstable_warning(warnings, unstable):
@@ -133,6 +140,7 @@ drop_stale(
     __file__,
     [
         lowctrl_core.__file__,
+        angles.__file__,
         pitch.__file__,
         flight_data.__file__,
         mujoco_kernels.__file__,

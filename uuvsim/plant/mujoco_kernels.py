@@ -85,14 +85,13 @@ def _rotation_into(qpos, a, rot):
 
 
 @njit(cache=True)
-def apply_forces(
-    qpos, qvel, ctrl, qfrc, dt, qadr, dadr, rudder_q, act,
-    command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho,
-):  # fmt: skip
+def apply_forces(physics):
     """One step's actuator moves and external wrenches, written into MuJoCo's buffers.
 
     Parameters
     ----------
+    physics : tuple
+        :meth:`~uuvsim.plant.mujoco.MujocoPlant.physics_arguments`: the entries below, in order.
     qpos, qvel, ctrl, qfrc : ndarray
         Views of ``mjData.qpos``, ``qvel``, ``ctrl`` and ``qfrc_applied``.
     dt : float
@@ -117,6 +116,8 @@ def apply_forces(
     rho : float
         Water density [kg/m^3].
     """
+    qpos, qvel, ctrl, qfrc, dt, qadr, dadr, rudder_q, act = physics[:9]
+    command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho = physics[9:]
     v_body, omega, g_body = np.empty(3), np.empty(3), np.empty(3)
     wrench, rot = np.empty(6), np.empty((3, 3))
     for i in range(qadr.shape[0]):
@@ -163,17 +164,13 @@ def _call_mj_step(typingctx, function_address, model_address, data_address):
 
 
 @njit(cache=True, nogil=True)
-def advance_steps(
-    mj_step_address, model_address, data_address, warnings, unstable, steps,
-    qpos, qvel, ctrl, qfrc, dt, qadr, dadr, rudder_q, act,
-    command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho,
-):  # fmt: skip
+def advance_steps(engine, steps, physics):
     """``steps`` physics steps, each :func:`apply_forces` then ``mj_step``, in compiled code.
 
-    ``mj_step_address`` is :data:`MJ_STEP_ADDRESS`; ``model_address`` and ``data_address`` are
-    the plant's ``mjModel*`` and ``mjData*``; ``warnings`` is a view of ``mjData.warning.number``
-    and ``unstable`` the warnings that stop the stretch; the other arguments are those of
-    :func:`apply_forces`.
+    ``engine`` is ``(mj_step_address, model_address, data_address, warnings, unstable)``:
+    :data:`MJ_STEP_ADDRESS`, the plant's ``mjModel*`` and ``mjData*``, a view of
+    ``mjData.warning.number`` and the warnings that stop the stretch; ``physics`` is the tuple
+    :func:`apply_forces` takes.
 
     Returns
     -------
@@ -181,11 +178,9 @@ def advance_steps(
         Steps done: fewer than ``steps`` if one of the ``unstable`` warnings was raised (on the
         last step as well: check :func:`unstable_warning` after the call).
     """
+    mj_step_address, model_address, data_address, warnings, unstable = engine
     for done in range(steps):
-        apply_forces(
-            qpos, qvel, ctrl, qfrc, dt, qadr, dadr, rudder_q, act,
-            command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho,
-        )  # fmt: skip
+        apply_forces(physics)
         _call_mj_step(mj_step_address, model_address, data_address)
         if unstable_warning(warnings, unstable):
             return done + 1

@@ -40,3 +40,15 @@ class Supervisor:
             assignment=sc.initial_assignment(),
             mpc=settings,
         )
+
+
+def apply_mission_update(update, k: int, v0: VirtualLeader, tree: FormationTree) -> FormationTree:
+    """Carry out a TASK change at sample ``k``: V0's new speed (in place), the scaled formation.
+
+    Every agent and the truth-side record apply TASK changes through this one function.
+    """
+    if update.v0_speed is not None:
+        v0.change_speed(k, update.v0_speed)
+    if update.formation_scale is not None:
+        tree = tree.scaled(update.formation_scale)
+    return tree
