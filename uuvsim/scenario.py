@@ -37,6 +37,7 @@ from uuvsim.expressions import parse_number
 from uuvsim.formation import FormationTree, Slot
 from uuvsim.patterns import PatternError, expand_scenario_data, safety_distance_of
 from uuvsim.plant.currents import CurrentConfig
+from uuvsim.plant.ocean import OceanConfig
 from uuvsim.resources import data_dir, vehicle_models
 
 DEFAULT_SCENARIO = "paper_sect5"
@@ -406,6 +407,7 @@ class Scenario(_Section):
     surface: Surface = Surface()
     tasks: list[Task] = []
     current: CurrentConfig | None = None
+    ocean: OceanConfig | None = None
     reward: Reward = Reward()
     allow: list[Literal["close_start", "close_slots", "fast_v0"]] = Field(
         [],
@@ -632,7 +634,7 @@ def _merge(base: dict, over: dict) -> dict:
 
 
 #: Scenario fields that name a file; a relative name is relative to the file that gives it.
-FILE_FIELDS = ("current.file", "plant.gains")
+FILE_FIELDS = ("current.file", "plant.gains", "ocean.profile")
 
 
 def _anchor_files(data: dict, folder: Path) -> dict:

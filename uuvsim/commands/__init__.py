@@ -8,6 +8,7 @@ Modules keep their heavy imports inside ``run`` so that ``uuvsim --help`` stays 
 COMMANDS = {
     "run": "run",
     "glide": "glide",
+    "ballast": "ballast",
     "sweep": "sweep",
     "bench": "bench",
     "tune": "tune",

@@ -48,6 +48,14 @@ def add_arguments(parser):
     parser.add_argument(
         "--timestep", type=float, default=0.05, help="physics time step [s] (default: 0.05)"
     )
+    parser.add_argument(
+        "--depth", type=float, default=None, metavar="M",
+        help="depth to start the glide at [m] (default 60 m, or 60 m above the seabed to climb)",
+    )  # fmt: skip
+    parser.add_argument(
+        "--ocean", default=None, metavar="FILE",
+        help="fly in this CTD cast (CSV: depth_m, temperature_c, salinity_psu), hull compressible",
+    )  # fmt: skip
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
 
 
@@ -56,6 +64,7 @@ def run(args) -> int:
     import json
 
     from uuvsim.plant.glide import fly_steady_glide
+    from uuvsim.plant.ocean import Ocean
 
     result = fly_steady_glide(
         args.pitch,
@@ -63,6 +72,8 @@ def run(args) -> int:
         current=args.current,
         model=args.model,
         timestep=args.timestep,
+        depth=args.depth,
+        ocean=None if args.ocean is None else Ocean.from_csv(args.ocean),
     )
     figures = result.to_dict()
     if args.json:
@@ -78,6 +89,9 @@ def run(args) -> int:
         "settle_s": "s",
         "ballast_cc": "cc",
         "ground_velocity": "m/s",
+        "depth_m": "m",
+        "density_kg_m3": "kg/m3",
+        "hull_volume_l": "l",
     }
     for key, value in figures.items():
         if isinstance(value, tuple | list):

@@ -22,6 +22,7 @@ from controllers.pitch import PitchController
 from uuvsim.errors import UserError
 from uuvsim.plant.currents import CurrentField
 from uuvsim.plant.mujoco import MODELS, MujocoPlant
+from uuvsim.plant.ocean import Ocean
 
 CONTROL_PERIOD = 0.5  # s, sample time of the pitch controller
 WINDOW = 30.0  # s, length of the window that must be steady
@@ -49,6 +50,9 @@ class GlideResult:
     settle_s: float
     ballast_cc: float
     ground_velocity: tuple[float, float, float]  # m/s, over ground (x, y, z)
+    depth_m: float = 0.0  # mean depth of the steady window
+    density_kg_m3: float = 0.0  # of the water there
+    hull_volume_l: float = 0.0  # displaced at zero pump there (the hull compressed, expanded)
 
     def to_dict(self) -> dict:
         """Return the result as a plain dictionary (for JSON)."""
@@ -74,6 +78,8 @@ def fly_steady_glide(
     model: str = "slocum",
     timestep: float = 0.05,
     max_time: float = MAX_TIME,
+    depth: float | None = None,
+    ocean: Ocean | None = None,
 ) -> GlideResult:
     """Fly one glider until its glide is steady and return the figures.
 
@@ -91,6 +97,11 @@ def fly_steady_glide(
         Physics time step [s].
     max_time : float
         Simulated time after which an unsteady glide is an error [s].
+    depth : float, optional
+        Depth to start the glide at [m]; default 60 m for a dive, 60 m above the seabed for a
+        climb (the figures are those of the steady window, whose mean depth is reported).
+    ocean : Ocean, optional
+        Stratified water and a compressible hull; default the constant-density tank.
 
     Returns
     -------
@@ -102,10 +113,17 @@ def fly_steady_glide(
     if not 0 <= abs(pitch_deg) < 80:
         raise UserError(f"pitch {pitch_deg} deg: expected a magnitude below 80 deg")
     target = _target_pitch(pitch_deg, ballast_cc)
-    depth = SEABED - START_DEPTH if ballast_cc > 0 else START_DEPTH
+    if depth is None:
+        depth = SEABED - START_DEPTH if ballast_cc > 0 else START_DEPTH
+    elif not 0 < depth < SEABED:
+        raise UserError(f"depth {depth} m: expected 0 < depth < {SEABED:g} m")
     field = CurrentField.from_config({"kind": "uniform", "u": current[0], "v": current[1]})
     plant = MujocoPlant(
-        [("glider", model, 0.0, 0.0, 0.0, depth)], field, timestep=timestep, seabed_depth=SEABED
+        [("glider", model, 0.0, 0.0, 0.0, depth)],
+        field,
+        timestep=timestep,
+        seabed_depth=SEABED,
+        ocean=ocean,
     )
     control = PitchController()
     n_window = int(round(WINDOW / CONTROL_PERIOD))
@@ -116,7 +134,11 @@ def fly_steady_glide(
         plant.set_command(0, [0.0, battery, ballast_cc])
         plant.advance(CONTROL_PERIOD)
         s = plant.vehicle_state(0)
-        log.append((s.time, s.pitch, s.speed_through_water, *s.velocity_water, *s.position))
+        density, volume = plant.water_at(0)
+        log.append(
+            (s.time, s.pitch, s.speed_through_water, *s.velocity_water, *s.position, density,
+             volume)
+        )  # fmt: skip
         if len(log) > n_window and abs(s.pump_cc - ballast_cc) < 1e-9:
             w = np.array(log[-n_window - 1 :])
             steady_speed = np.ptp(w[:, 2]) < SPEED_TOL
@@ -145,4 +167,7 @@ def _result(w: np.ndarray, ballast_cc: float) -> GlideResult:
         settle_s=float(t[0]),
         ballast_cc=float(ballast_cc),
         ground_velocity=tuple(float(g) for g in ground),
+        depth_m=float(-w[:, 8].mean()),
+        density_kg_m3=float(w[:, 9].mean()),
+        hull_volume_l=float(1e3 * w[:, 10].mean()),
     )

@@ -43,6 +43,7 @@ from uuvsim.plant import mujoco_flight, mujoco_kernels
 from uuvsim.plant.base import Plant
 from uuvsim.plant.currents import CurrentField
 from uuvsim.plant.hydrodynamics import RHO_SEAWATER, SLOCUM, GliderHydro, packed_parameters
+from uuvsim.plant.ocean import HullElasticity, Ocean
 from uuvsim.resources import data_dir
 
 OCEAN_SCENE = ("slocum", "scene.xml")  # models/ folder and file whose world is the arena
@@ -180,7 +181,14 @@ class MujocoPlant(Plant):
     seabed_depth : float
         Depth of the flat seabed [m].
     rho : float
-        Water density [kg/m^3].
+        Water density [kg/m^3] without an ``ocean``, and the density each hull is neutral in
+        at zero pump.
+    ocean : Ocean, optional
+        Stratified water (:mod:`uuvsim.plant.ocean`): each vehicle's buoyancy and hydrodynamics
+        take the local density, its hull the local pressure and temperature (``hull``). None:
+        the constant-density, incompressible tank.
+    hull : HullElasticity, optional
+        How the hulls compress and expand in the ``ocean`` (default gliderflight's Slocum).
 
     Notes
     -----
@@ -199,6 +207,8 @@ class MujocoPlant(Plant):
         timestep: float = 0.02,
         seabed_depth: float = 200.0,
         rho: float = RHO_SEAWATER,
+        ocean: Ocean | None = None,
+        hull: HullElasticity | None = None,
     ):
         specs = [v if isinstance(v, VehicleSpec) else VehicleSpec(*v) for v in vehicles]
         names = [v.name for v in specs]
@@ -207,6 +217,8 @@ class MujocoPlant(Plant):
         super().__init__(names)
         self.current = current or CurrentField()
         self.rho = rho
+        self.ocean = ocean
+        self.hull = hull or HullElasticity()
         self.seabed_depth = seabed_depth
         self.model_names = [v.model for v in specs]
         self.spec = build_fleet_spec(specs, timestep, seabed_depth)
@@ -252,7 +264,12 @@ class MujocoPlant(Plant):
         self._setpoint = np.zeros((n, 3))  # rate-limited set-points; pump column is the state
         self._frozen = np.zeros((n, 3), bool)
         self._dropped = np.zeros(n)  # cc of buoyancy gained by releasing the drop weight
-        self._volume = m.body_subtreemass[self._body] / self.rho  # m^3, neutral at zero pump
+        # m^3, displaced at zero pump: neutral in water of density rho (at the surface, at the
+        # hull's reference temperature); _volume and _rho are those of the water each vehicle
+        # is in, held over a stretch of steps as the current is
+        self._volume0 = m.body_subtreemass[self._body] / self.rho
+        self._volume = self._volume0.copy()
+        self._rho = np.full(n, float(self.rho))
         self._params = np.array([packed_parameters(x.hydro) for x in models])
         self._radius = np.array([x.hydro.hull_radius for x in models])
         # m/s, the current at each vehicle as the physics holds it over a stretch of steps;
@@ -354,8 +371,8 @@ class MujocoPlant(Plant):
             track_xy, track_velocity,
         )  # fmt: skip
         done, status, vehicle, self._t_target = mujoco_flight.fly(
-            int(ticks), float(dt), clock, controller, flight, self._engine(),
-            self.physics_arguments(),
+            int(ticks), float(dt), clock, controller, flight, self.water_tables(),
+            self._engine(), self.physics_arguments(),
         )  # fmt: skip
         self.time = d.time
         if status == mujoco_kernels.BAD_COMMAND:
@@ -431,6 +448,7 @@ class MujocoPlant(Plant):
             "dropped": self._dropped.copy(),
             "t_target": self._t_target,
             "current": self._current.copy(),
+            "water": (self._rho.copy(), self._volume.copy()),
         }
 
     def restore(self, snap: dict) -> None:
@@ -448,6 +466,10 @@ class MujocoPlant(Plant):
             self._current[:] = snap["current"]
         else:
             self._hold_current(0.0)
+        if "water" in snap:
+            self._rho[:], self._volume[:] = snap["water"]
+        else:
+            self._hold_water(0.0)
         self.time = self.data.time
 
     def vehicle_state(self, i: int) -> VehicleState:
@@ -565,6 +587,44 @@ class MujocoPlant(Plant):
         cu, cv = self.current.velocity(pos[:, 0], pos[:, 1], -pos[:, 2], d.time + ahead)
         self._current[:, 0], self._current[:, 1] = cu, cv
 
+    def _hold_water(self, ahead: float) -> None:
+        """Take the density and hull volume where each vehicle will be ``ahead`` seconds on."""
+        if self.ocean is None:
+            return
+        d, h = self.data, self.hull
+        depth = -(d.qpos[self._qadr + 2] + ahead * d.qvel[self._dadr + 2])
+        pressure, temperature = self.ocean.pressure(depth), self.ocean.temperature(depth)
+        self._rho[:] = self.ocean.density(depth)
+        self._volume[:] = self._volume0 * (
+            1.0
+            - h.compressibility * pressure
+            + h.thermal_expansion * (temperature - h.reference_temperature)
+        )
+
+    def mass(self, i: int) -> float:
+        """Vehicle ``i``'s mass [kg], moving parts included."""
+        return float(self.model.body_subtreemass[self._body[i]])
+
+    def hull_volume(self, i: int) -> float:
+        """Vehicle ``i``'s hull volume at zero pump [m^3], at the surface (neutral in ``rho``)."""
+        return float(self._volume0[i])
+
+    def water_at(self, i: int) -> tuple[float, float]:
+        """(density [kg/m^3], zero-pump hull volume [m^3]) where vehicle ``i`` is.
+
+        As the physics holds them for the last stretch of steps.
+        """
+        return float(self._rho[i]), float(self._volume[i])
+
+    def water_tables(self) -> tuple:
+        """The ocean as the compiled flight reads it (empty tables: the constant tank)."""
+        h = self.hull
+        tables = self.ocean.tables() if self.ocean is not None else (np.empty(0),) * 4
+        return (
+            *tables, self._volume0, float(h.compressibility), float(h.thermal_expansion),
+            float(h.reference_temperature),
+        )  # fmt: skip
+
     def _engine(self) -> tuple:
         """MuJoCo as the compiled kernels call it: mj_step, the model, the data, the warnings."""
         return (
@@ -583,7 +643,7 @@ class MujocoPlant(Plant):
             d.qpos, d.qvel, d.ctrl, d.qfrc_applied, float(m.opt.timestep),
             self._qadr, self._dadr, self._rudder_q, self._act,
             self._command, self._setpoint, self._rate, self._frozen, self._dropped,
-            self._volume, self._current, self._params, self._radius, float(self.rho),
+            self._volume, self._current, self._params, self._radius, self._rho,
         )  # fmt: skip
 
     def _steps(self, steps: int) -> None:
@@ -593,6 +653,7 @@ class MujocoPlant(Plant):
         present velocity), and held: second-order accurate in the stretch's length.
         """
         self._hold_current(0.5 * steps * self.model.opt.timestep)
+        self._hold_water(0.5 * steps * self.model.opt.timestep)
         m, d, args = self.model, self.data, self.physics_arguments()
         if mujoco_kernels.MJ_STEP_ADDRESS:
             mujoco_kernels.advance_steps(self._engine(), steps, args)

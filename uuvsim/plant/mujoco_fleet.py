@@ -13,6 +13,7 @@ from controllers.lowctrl import GainsError, GliderLowctrl, load_gains
 from uuvsim.errors import ScenarioError, UserError
 from uuvsim.plant.currents import CurrentField
 from uuvsim.plant.mujoco import MODELS, MujocoPlant, VehicleSpec
+from uuvsim.plant.ocean import Ocean
 from uuvsim.units import FormationUnits
 
 
@@ -41,27 +42,7 @@ def build_mujoco(scenario, units: FormationUnits):
         names an unknown model.
     """
     sc, p = scenario, scenario.plant
-    ticks = units.sample_s / p.lowctrl_dt_s
-    if abs(ticks - round(ticks)) > 1e-9 or round(ticks) < 1:
-        raise ScenarioError(
-            sc.source,
-            "plant.lowctrl_dt_s",
-            f"expected a divisor of the sample time {units.sample_s} s, got {p.lowctrl_dt_s}",
-        )
-    steps = p.lowctrl_dt_s / p.timestep_s
-    if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
-        raise ScenarioError(
-            sc.source,
-            "plant.timestep_s",
-            f"expected a divisor of plant.lowctrl_dt_s = {p.lowctrl_dt_s} s, got {p.timestep_s}",
-        )
-    for i, v in enumerate(sc.vehicles):
-        if v.model not in MODELS:
-            raise ScenarioError(
-                sc.source,
-                f"vehicles[{i}].model",
-                f"one of {', '.join(sorted(MODELS))}, got {v.model!r}",
-            )
+    _check_clock_and_models(sc, units)
     # file names are absolute once loaded (uuvsim.scenario.FILE_FIELDS)
     current = CurrentField.from_config(sc.current, sc.source) if sc.current else None
     upper, _ = p.depth_band_m
@@ -69,7 +50,17 @@ def build_mujoco(scenario, units: FormationUnits):
     for v in sc.vehicles:
         x, y, heading = units.pose_to_si(v.initial)
         specs.append(VehicleSpec(v.name, v.model, float(x), float(y), float(heading), upper))
-    plant = MujocoPlant(specs, current, timestep=p.timestep_s, seabed_depth=p.seabed_depth_m)
+    ocean, origin = None, sc.mission.origin
+    if sc.ocean is not None:
+        ocean = Ocean.from_config(sc.ocean, sc.source, origin.lat, origin.lon)
+    plant = MujocoPlant(
+        specs,
+        current,
+        timestep=p.timestep_s,
+        seabed_depth=p.seabed_depth_m,
+        ocean=ocean,
+        hull=None if sc.ocean is None else sc.ocean.hull(),
+    )
     gains = {}
     if p.gains is not None:
         shared = _checked_gains(Path(p.gains))
@@ -91,6 +82,32 @@ def build_mujoco(scenario, units: FormationUnits):
             )
         )
     return plant, lowctrl, float(p.lowctrl_dt_s)
+
+
+def _check_clock_and_models(sc, units: FormationUnits) -> None:
+    """Ts a multiple of LOWCTRL's sample time, that a multiple of the physics step; known models."""
+    p = sc.plant
+    ticks = units.sample_s / p.lowctrl_dt_s
+    if abs(ticks - round(ticks)) > 1e-9 or round(ticks) < 1:
+        raise ScenarioError(
+            sc.source,
+            "plant.lowctrl_dt_s",
+            f"expected a divisor of the sample time {units.sample_s} s, got {p.lowctrl_dt_s}",
+        )
+    steps = p.lowctrl_dt_s / p.timestep_s
+    if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
+        raise ScenarioError(
+            sc.source,
+            "plant.timestep_s",
+            f"expected a divisor of plant.lowctrl_dt_s = {p.lowctrl_dt_s} s, got {p.timestep_s}",
+        )
+    for i, v in enumerate(sc.vehicles):
+        if v.model not in MODELS:
+            raise ScenarioError(
+                sc.source,
+                f"vehicles[{i}].model",
+                f"one of {', '.join(sorted(MODELS))}, got {v.model!r}",
+            )
 
 
 def _checked_gains(path: Path | None = None, vehicle: str = "slocum"):

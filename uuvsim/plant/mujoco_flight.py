@@ -41,7 +41,7 @@ from uuvsim.plant.mujoco_kernels import (
 
 
 @njit(cache=True, nogil=True)
-def fly(ticks, dt, clock, controller, flight, engine, physics):
+def fly(ticks, dt, clock, controller, flight, water, engine, physics):
     """``ticks`` LOWCTRL samples of ``dt`` seconds, each followed by its physics steps.
 
     Parameters
@@ -56,6 +56,10 @@ def fly(ticks, dt, clock, controller, flight, engine, physics):
         ``(states, gains, flights, outs)``, below.
     flight : tuple
         ``(lo, hi, battery_q, profile_depth, profile_u, profile_v, track_xy, track_velocity)``.
+    water : tuple
+        :meth:`~uuvsim.plant.mujoco.MujocoPlant.water_tables`: the ocean's depth, density,
+        temperature and pressure tables (empty: the constant tank), the hulls' zero-pump volumes
+        and their compressibility, thermal expansion and reference temperature.
     engine : tuple
         ``(mj_step_address, model_address, data_address, warnings, unstable)``, as
         :func:`~uuvsim.plant.mujoco_kernels.advance_steps` takes it.
@@ -98,7 +102,15 @@ def fly(ticks, dt, clock, controller, flight, engine, physics):
     qpos, qvel, timestep, qadr, dadr, rudder_q = (
         physics[0], physics[1], physics[4], physics[5], physics[6], physics[7]
     )  # fmt: skip
-    command, setpoint, current = physics[9], physics[10], physics[15]
+    command, setpoint, volume, current, rho = (
+        physics[9],
+        physics[10],
+        physics[14],
+        physics[15],
+        physics[18],
+    )
+    water_depth, water_rho, water_t, water_p, volume0, eps, alpha, t0 = water
+    stratified = water_depth.shape[0] > 0
     n = qadr.shape[0]
     for tick in range(ticks):
         flight_data_fleet(qpos, qvel, qadr, dadr, rudder_q, battery_q, current, setpoint, flights)
@@ -118,6 +130,11 @@ def fly(ticks, dt, clock, controller, flight, engine, physics):
                 depth = -(qpos[qadr[i] + 2] + half * qvel[dadr[i] + 2])
                 current[i, 0] = np.interp(depth, profile_depth, profile_u)
                 current[i, 1] = np.interp(depth, profile_depth, profile_v)
+                if stratified:  # as MujocoPlant._hold_water, at the same depth
+                    pressure = np.interp(depth, water_depth, water_p)
+                    temperature = np.interp(depth, water_depth, water_t)
+                    rho[i] = np.interp(depth, water_depth, water_rho)
+                    volume[i] = volume0[i] * (1.0 - eps * pressure + alpha * (temperature - t0))
             done = advance_steps(engine, stretch, physics)
             for _ in range(done):
                 time += timestep  # mjData.time, counted as MuJoCo counts it (not readable here)

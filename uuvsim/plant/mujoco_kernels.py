@@ -113,8 +113,8 @@ def apply_forces(physics):
         :func:`~uuvsim.plant.hydrodynamics.packed_parameters` of each vehicle's model.
     radius : ndarray, shape (n,)
         Hull radius, for the immersed fraction at the surface [m].
-    rho : float
-        Water density [kg/m^3].
+    rho : ndarray, shape (n,)
+        Density of the water at each vehicle [kg/m^3].
     """
     qpos, qvel, ctrl, qfrc, dt, qadr, dadr, rudder_q, act = physics[:9]
     command, setpoint, rate, frozen, dropped, volume, current, params, radius, rho = physics[9:]
@@ -137,7 +137,16 @@ def apply_forces(physics):
         wet = wet_fraction(qpos[a + 2], radius[i])
         pump = (setpoint[i, 2] + dropped[i]) * CC
         wrench_one(
-            params[i], v_body, omega, qpos[rudder_q[i]], pump, g_body, volume[i], wet, rho, wrench
+            params[i],
+            v_body,
+            omega,
+            qpos[rudder_q[i]],
+            pump,
+            g_body,
+            volume[i],
+            wet,
+            rho[i],
+            wrench,
         )
         # As generalised forces of the free joint: its translational dofs take the force in the
         # world frame, its rotational dofs the torque about the body origin (the CB) in the body

@@ -1,0 +1,143 @@
+"""Stratified water and a compressible hull: TEOS-10 density by depth, buoyancy, ballast."""
+
+import json
+
+import gsw
+import numpy as np
+import pytest
+
+from controllers.lowctrl import FleetLowctrl, GliderLowctrl
+from uuvsim.cli import main
+from uuvsim.plant.hydrodynamics import GRAVITY, SLOCUM, steady_glide
+from uuvsim.plant.mujoco import MujocoPlant
+from uuvsim.plant.ocean import HullElasticity, Ocean, ballast
+from uuvsim.resources import data_dir
+from uuvsim.units import FormationUnits
+
+PROFILE = data_dir("scenarios") / "ocean_profile.csv"
+UNIFORM = dict(depth_m=[0.0, 2000.0], temperature_c=[10.0, 10.0], salinity_psu=[35.0, 35.0])
+
+
+def test_the_tabulated_density_is_teos10_between_the_grid_points():
+    ocean = Ocean.from_csv(PROFILE)
+    depth = np.linspace(0.3, 990.7, 400)  # off the 1 m grid
+    depths, temps, salts = ocean.cast
+    t, s = np.interp(depth, depths, temps), np.interp(depth, depths, salts)
+    p = gsw.p_from_z(-depth, 36.8)
+    sa = gsw.SA_from_SP(s, p, -121.9, 36.8)
+    exact = gsw.rho(sa, gsw.CT_from_t(sa, t, p), p)
+    assert np.abs(ocean.density(depth) - exact).max() < 1e-4
+    assert ocean.density(50.0) - ocean.density(10.0) == pytest.approx(1.3, abs=0.05)
+
+
+def test_a_glider_at_rest_at_depth_is_buoyed_by_the_local_water_and_its_compressed_hull():
+    ocean = Ocean.from_csv(PROFILE)
+    hull = HullElasticity(5e-10, 7e-5, 10.0)
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 300.0)], ocean=ocean, hull=hull)
+    rho, volume = plant.water_at(0)
+    v0 = plant.hull_volume(0)
+    p, temp = ocean.pressure(300.0), ocean.temperature(300.0)
+    assert rho == pytest.approx(ocean.density(300.0), rel=1e-12)
+    assert volume == pytest.approx(v0 * (1 - 5e-10 * p + 7e-5 * (temp - 10.0)), rel=1e-12)
+    assert 1e6 * (v0 - volume) == pytest.approx(1e6 * v0 * (5e-10 * p + 7e-5 * 3.0), rel=1e-9)
+    # the applied force: buoyancy of that water on that volume (at rest: no hydrodynamics)
+    plant.advance(plant.model.opt.timestep)
+    force = plant.data.qfrc_applied[plant._dadr[0] + 2]
+    assert force == pytest.approx(rho * GRAVITY * volume, rel=1e-4)
+    tank = MujocoPlant([("g", "slocum", 0, 0, 0, 300.0)])
+    assert tank.water_at(0) == (1025.0, tank.hull_volume(0))  # no ocean: the tank
+
+
+def test_denser_water_slows_a_dive_as_the_net_buoyancy_says():
+    # same pump (-230 cc), same pitch: in water 2.3 kg/m3 denser the glider, ballasted for
+    # 1025, has less net weight, and the steady speed follows sqrt(net buoyancy)
+    from uuvsim.plant.glide import fly_steady_glide
+
+    tank = fly_steady_glide(26.0, -230.0, depth=60.0)
+    ocean = Ocean(**UNIFORM)
+    dense = fly_steady_glide(26.0, -230.0, depth=60.0, ocean=ocean)
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 60.0)])
+    mass = plant.mass(0)
+
+    def net_volume(rho, volume):  # m^3 of water whose weight is the net weight
+        return abs(rho * (volume - 230e-6) - mass) / rho
+
+    expected = steady_glide(
+        SLOCUM, np.radians(26.0), net_volume(dense.density_kg_m3, dense.hull_volume_l / 1e3),
+        dense.density_kg_m3,
+    ).speed / steady_glide(
+        SLOCUM, np.radians(26.0), net_volume(1025.0, tank.hull_volume_l / 1e3), 1025.0
+    ).speed  # fmt: skip
+    assert dense.density_kg_m3 - tank.density_kg_m3 == pytest.approx(2.27, abs=0.05)
+    assert expected < 0.8  # a change worth measuring: about a quarter slower
+    assert dense.speed_through_water / tank.speed_through_water == pytest.approx(expected, rel=0.01)
+
+
+def test_the_compiled_flight_in_stratified_water_is_the_flight_tick_by_tick_to_the_bit():
+    runs = []
+    for compiled in (False, True):
+        plant = MujocoPlant(
+            [("a", "slocum", 0, 0, 0, 12.0), ("b", "slocum", 40, 0, 1.0, 45.0)],
+            timestep=0.05, ocean=Ocean.from_csv(PROFILE), hull=HullElasticity(5e-10, 7e-5, 10.0),
+        )  # fmt: skip
+        units = FormationUnits(30.0, 30.0)
+        ctrls = [GliderLowctrl(plant, i, units, depth_band=(10.0, 50.0)) for i in range(2)]
+        fleet = FleetLowctrl(ctrls)
+        for k in range(4):
+            for c in ctrls:
+                c.set_setpoint([0.3, 0.0, 0.2 * (-1) ** k])
+            if compiled:
+                assert fleet.fly(60, 0.5)
+            else:
+                for _ in range(60):
+                    plant.set_commands(fleet.tick(0.5))
+                    plant.advance(0.5)
+        runs.append(np.concatenate([plant.data.qpos, plant.data.qvel, plant._rho, plant._volume]))
+    assert np.array_equal(runs[0], runs[1])
+    assert np.ptp(runs[0][-4:-2]) > 0.1  # two depths, two densities: the water mattered
+
+
+def test_ballast_makes_the_glider_neutral_where_it_says(capsys):
+    ocean = Ocean.from_csv(PROFILE)
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 30.0)], ocean=ocean)
+    mass, v0 = plant.mass(0), plant.hull_volume(0)
+    trim = ballast(ocean, (10.0, 50.0), mass, v0, HullElasticity())
+    for row in trim["depths"]:
+        rho, volume = ocean.density(row["depth_m"]), row["hull_volume_l"] / 1e3
+        # neutral: the water displaced with the pump at the stated volume weighs the glider
+        assert rho * (volume + row["neutral_pump_cc"] * 1e-6) == pytest.approx(mass, rel=1e-12)
+        assert rho * volume == pytest.approx(mass + row["trim_kg"], rel=1e-12)
+    assert trim["depths"][0]["neutral_pump_cc"] > 0 > trim["depths"][2]["neutral_pump_cc"]
+    code = main(["ballast", "--ocean", str(PROFILE), "--depth-band", "10,50", "--json"])
+    printed = json.loads(capsys.readouterr().out)
+    assert code == 0 and printed["trim_kg"] == pytest.approx(trim["trim_kg"])
+
+
+@pytest.mark.parametrize(
+    ("content", "expected"),
+    [
+        ("depth_m,temperature_c\n0,10\n", "salinity_psu: expected a column of that name"),
+        ("depth_m,temperature_c,salinity_psu\n0,10,35\n5,x,35\n", "expected numbers"),
+        ("depth_m,temperature_c,salinity_psu\n10,10,35\n5,10,35\n", "depth_m: expected depths"),
+        ("depth_m,temperature_c,salinity_psu\n0,10,35\n5,10,55\n", "salinity_psu: expected"),
+    ],
+)
+def test_a_bad_profile_is_one_line_naming_the_file_and_the_column(
+    tmp_path, capsys, content, expected
+):
+    path = tmp_path / "cast.csv"
+    path.write_text(content)
+    code = main(["ballast", "--ocean", str(path), "--depth-band", "10,50"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and str(path) in err[0] and expected in err[0]
+
+
+def test_the_paper_mission_in_stratified_water_keeps_its_band_and_re_forms(tmp_path):
+    code = main(["run", "paper_sect5_mujoco_ocean", "--out", str(tmp_path), "--no-plot", "--quiet"])
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert code == 0 and all(r["settling_samples"] is not None for r in metrics["reconfigurations"])
+    import xarray as xr
+
+    with xr.open_dataset(tmp_path / "trajectory.nc") as ds:
+        depth = ds.depth.values
+    assert np.nanmax(depth) < 52.0  # LOWCTRL still inflects at the band's bottom
