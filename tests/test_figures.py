@@ -30,7 +30,7 @@ def test_depth_and_lan_series_when_recorded(paper_run, tmp_path):
     fake.record.depth = 10 + 8 * np.abs((t % 40) / 20 - 1)  # the gliders' sawtooth
     fake.record.lan_bytes = np.full((m, 5), 100)
     written = write_figures(fake, tmp_path)
-    assert set(written) == set(FIGURE_FILES)
+    assert set(written) == set(FIGURE_FILES) - {"water"}  # the water only in a stratified ocean
     assert all(p.stat().st_size > 10_000 for p in written.values())
     assert getattr(result.record, "lan_bytes", None) is None  # the shared run is untouched
 

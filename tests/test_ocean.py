@@ -133,11 +133,45 @@ def test_a_bad_profile_is_one_line_naming_the_file_and_the_column(
 
 
 def test_the_paper_mission_in_stratified_water_keeps_its_band_and_re_forms(tmp_path):
-    code = main(["run", "paper_sect5_mujoco_ocean", "--out", str(tmp_path), "--no-plot", "--quiet"])
-    metrics = json.loads((tmp_path / "metrics.json").read_text())
-    assert code == 0 and all(r["settling_samples"] is not None for r in metrics["reconfigurations"])
     import xarray as xr
 
+    code = main(["run", "paper_sect5_mujoco_ocean", "--out", str(tmp_path), "--quiet"])
+    metrics = json.loads((tmp_path / "metrics.json").read_text())
+    assert code == 0 and all(r["settling_samples"] is not None for r in metrics["reconfigurations"])
+    ocean = Ocean.from_csv(PROFILE)
     with xr.open_dataset(tmp_path / "trajectory.nc") as ds:
-        depth = ds.depth.values
+        depth, density = ds.depth.values, ds.density.values
+        assert ds.density.attrs["standard_name"] == "sea_water_density"
+        assert float(ds.hull_volume.max()) < 52.684  # never larger than at the surface
     assert np.nanmax(depth) < 52.0  # LOWCTRL still inflects at the band's bottom
+    # the density logged is the cast's at the depth logged (held over the last half second)
+    assert np.nanmax(np.abs(density - ocean.density(depth))) < 0.01
+    assert (tmp_path / "water.png").stat().st_size > 10_000
+
+
+def test_a_run_in_the_tank_logs_no_water():
+    import xarray as xr
+
+    from uuvsim.scenario import load_scenario, scenario_path
+    from uuvsim.simulation import Simulation
+
+    sc = load_scenario(scenario_path("paper_sect5_mujoco"), ["mission.samples=3"])
+    ds = Simulation(sc).run().record.to_dataset(30.0, 30.0, {})
+    assert isinstance(ds, xr.Dataset) and "density" not in ds and "hull_volume" not in ds
+
+
+@pytest.mark.parametrize("depth", [50.0, 300.0, 900.0])
+@pytest.mark.parametrize("ballast_cc", [-230.0, 230.0])
+def test_steady_glides_at_depth_match_the_flight_model_in_that_water(depth, ballast_cc):
+    # the published steady-glide equations (gliderflight's), given the density, the pressure
+    # and eps of the window the MuJoCo glider settled in: its net buoyancy is what they need
+    from uuvsim.plant.glide import fly_steady_glide
+
+    glide = fly_steady_glide(26.0, ballast_cc, depth=depth, ocean=Ocean.from_csv(PROFILE))
+    mass = MujocoPlant([("g", "slocum", 0, 0, 0, 10.0)]).mass(0)
+    rho, volume = glide.density_kg_m3, glide.hull_volume_l / 1e3
+    net = (rho * (volume + ballast_cc * 1e-6) - mass) / rho  # m^3, positive climbs
+    model = steady_glide(SLOCUM, np.radians(26.0), abs(net), rho)
+    assert np.sign(glide.vertical_speed) == np.sign(net) == np.sign(ballast_cc)
+    assert glide.speed_through_water == pytest.approx(model.speed, rel=0.01)
+    assert abs(abs(glide.glide_angle_deg) - np.degrees(model.glide_angle)) < 0.2

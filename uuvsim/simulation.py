@@ -411,6 +411,9 @@ class Simulation:
         )
         self.record.add(k, fleet)
         self.record.add_readings(k, sample.readings)
+        if getattr(self.plant, "ocean", None) is not None:
+            water = [self.plant.water_at(i) for i in range(n)]
+            self.record.add_water(k, [w[0] for w in water], [w[1] for w in water])
         self._journal(k)
         v0 = self.flown_v0
         self.record.v0[k], self.record.v0_delay[k] = v0.pose(k), v0.delay(k)

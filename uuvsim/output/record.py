@@ -225,6 +225,16 @@ class RunRecord:
         self.nees_dim = np.zeros(samples, dtype=np.int32)  # its dimension (3 per pair)
         self.loc = None  # FilterJournal: what each agent's LOC filter took from the LAN
         self.counters: FunctionCounters | None = None  # set as the run ends
+        # with an [ocean]: the density of the water at each vehicle and its hull volume [m^3]
+        self.density: np.ndarray | None = None
+        self.hull_volume: np.ndarray | None = None
+
+    def add_water(self, k: int, density, hull_volume) -> None:
+        """Store the water each vehicle was in at sample ``k`` (stratified ocean only)."""
+        if self.density is None:
+            shape = (self.capacity, len(self.names))
+            self.density, self.hull_volume = np.full(shape, np.nan), np.full(shape, np.nan)
+        self.density[k], self.hull_volume[k] = density, hull_volume
 
     def add_filter_inputs(self, k: int, steps: dict, main: int | None) -> None:
         """Store what the LOC filters took at ``k``.
@@ -305,6 +315,7 @@ class RunRecord:
                 {"long_name": "vehicle name", "coverage_content_type": "referenceInformation"},
             ),
             **extra,
+            **self._water_variables(),
         }
         coords = self._coordinates(col, length_m, sample_s, origin, start, others=bool(extra))
         global_attrs = {
@@ -468,6 +479,32 @@ class RunRecord:
             )
         if self.loc is not None:
             extra.update(self.loc.variables(m, length_m))
+        return extra
+
+    def _water_variables(self) -> dict:
+        """The density and hull volume at each vehicle, when the run flew a stratified ocean."""
+        m, extra = self.samples, {}
+        if self.density is not None:
+            per = ("sample", "vehicle")
+            extra["density"] = (
+                per,
+                self.density[:m],
+                {
+                    "units": "kg m-3",
+                    "standard_name": "sea_water_density",
+                    "long_name": "in-situ density of the water at the vehicle (TEOS-10)",
+                    "coverage_content_type": "modelResult",
+                },
+            )
+            extra["hull_volume"] = (
+                per,
+                self.hull_volume[:m] * 1e3,
+                {
+                    "units": "l",
+                    "long_name": "hull volume at zero pump, compressed and expanded by the water",
+                    "coverage_content_type": "modelResult",
+                },
+            )
         return extra
 
     def _coordinates(self, col, length_m, sample_s, origin, start, others: bool) -> dict:

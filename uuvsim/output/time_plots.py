@@ -23,6 +23,7 @@ FIGURE_FILES = {
     "formation_error": "formation_error.png",
     "depth": "depth.png",
     "lan": "lan.png",
+    "water": "water.png",
 }
 ERROR_FLOOR = 1e-3  # formation units; errors below are drawn at it on the log axis
 FAULT_COLOURS = {"communication": "tab:orange", "vehicle": "tab:red"}  # as the video's states
@@ -171,6 +172,39 @@ def plot_depth(result, path) -> Path | None:
     return _save_against_time(fig, ax, result, t, "depth", path)
 
 
+def plot_water(result, path) -> Path | None:
+    """The water each vehicle flew through: depth, density and hull volume against time.
+
+    Returns None, writing nothing, for a run without a stratified ocean.
+    """
+    rec = result.record
+    if getattr(rec, "density", None) is None:
+        return None
+    plt = _pyplot()
+    t, m = _time(result)
+    fig, axes = plt.subplots(3, 1, figsize=(8, 6.4), dpi=120, sharex=True, layout="constrained")
+    colours = vehicle_colours(len(rec.names))
+    rows = (
+        (rec.depth, "depth [m]"),
+        (rec.density, "density [kg/m³]"),
+        (rec.hull_volume * 1e3, "hull volume [l]"),
+    )
+    for ax, (values, label) in zip(axes, rows, strict=True):
+        for i, name in enumerate(rec.names):
+            ax.plot(t, values[:m, i], color=colours[i], lw=1.1, label=name)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0].invert_yaxis()
+    _mark_events(axes[0], result)
+    axes[-1].set_xlabel("time [s]")
+    axes[-1].set_xlim(t[0], t[-1] if m > 1 else 1.0)
+    axes[0].set_title(f"{result.scenario.name}: the water flown through")
+    vehicle_key(fig, axes[0], rec.names)
+    fig.savefig(path)
+    plt.close(fig)
+    return Path(path)
+
+
 def bytes_per_sample(result) -> np.ndarray:
     """Mean bytes each agent sent per formation sample, shape (n,)."""
     by_sender = result.record.counters.lan.bytes_by_sender
@@ -259,7 +293,12 @@ def write_figures(result, out, names=tuple(FIGURE_FILES)) -> dict[str, Path]:
     """
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    plotters = {"formation_error": plot_formation_error, "depth": plot_depth, "lan": plot_lan}
+    plotters = {
+        "formation_error": plot_formation_error,
+        "depth": plot_depth,
+        "lan": plot_lan,
+        "water": plot_water,
+    }
     written = {}
     for name in names:
         path = plotters[name](result, out / FIGURE_FILES[name])
