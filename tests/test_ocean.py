@@ -113,6 +113,18 @@ def test_ballast_makes_the_glider_neutral_where_it_says(capsys):
     assert code == 0 and printed["trim_kg"] == pytest.approx(trim["trim_kg"])
 
 
+def test_a_glider_ballasted_for_its_water_is_neutral_at_the_depth_asked():
+    ocean = Ocean.from_csv(PROFILE)
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 40.0)], ocean=ocean, ballast_depth=40.0)
+    rho, volume = plant.water_at(0)
+    assert rho * volume == pytest.approx(plant.mass(0), rel=1e-12)  # neutral at zero pump
+    plant.advance(plant.model.opt.timestep)
+    force = plant.data.qfrc_applied[plant._dadr[0] + 2]
+    assert force == pytest.approx(plant.mass(0) * GRAVITY, rel=1e-4)
+    untrimmed = MujocoPlant([("g", "slocum", 0, 0, 0, 40.0)], ocean=ocean)
+    assert untrimmed.water_at(0)[0] * untrimmed.water_at(0)[1] > plant.mass(0) + 0.02
+
+
 @pytest.mark.parametrize(
     ("content", "expected"),
     [

@@ -43,7 +43,7 @@ from uuvsim.plant import mujoco_flight, mujoco_kernels
 from uuvsim.plant.base import Plant
 from uuvsim.plant.currents import CurrentField
 from uuvsim.plant.hydrodynamics import RHO_SEAWATER, SLOCUM, GliderHydro, packed_parameters
-from uuvsim.plant.ocean import HullElasticity, Ocean
+from uuvsim.plant.ocean import HullElasticity, Ocean, neutral_volume
 from uuvsim.resources import data_dir
 
 OCEAN_SCENE = ("slocum", "scene.xml")  # models/ folder and file whose world is the arena
@@ -189,6 +189,8 @@ class MujocoPlant(Plant):
         the constant-density, incompressible tank.
     hull : HullElasticity, optional
         How the hulls compress and expand in the ``ocean`` (default gliderflight's Slocum).
+    ballast_depth : float, optional
+        Trim every hull neutral at this depth of the ``ocean`` with the pump at zero.
 
     Notes
     -----
@@ -209,6 +211,7 @@ class MujocoPlant(Plant):
         rho: float = RHO_SEAWATER,
         ocean: Ocean | None = None,
         hull: HullElasticity | None = None,
+        ballast_depth: float | None = None,
     ):
         specs = [v if isinstance(v, VehicleSpec) else VehicleSpec(*v) for v in vehicles]
         names = [v.name for v in specs]
@@ -219,6 +222,7 @@ class MujocoPlant(Plant):
         self.rho = rho
         self.ocean = ocean
         self.hull = hull or HullElasticity()
+        self._ballast_depth = ballast_depth
         self.seabed_depth = seabed_depth
         self.model_names = [v.model for v in specs]
         self.spec = build_fleet_spec(specs, timestep, seabed_depth)
@@ -268,6 +272,11 @@ class MujocoPlant(Plant):
         # hull's reference temperature); _volume and _rho are those of the water each vehicle
         # is in, held over a stretch of steps as the current is
         self._volume0 = m.body_subtreemass[self._body] / self.rho
+        if self.ocean is not None and self._ballast_depth is not None:
+            mass = m.body_subtreemass[self._body]
+            self._volume0 = np.array(
+                [neutral_volume(self.ocean, self.hull, float(x), self._ballast_depth) for x in mass]
+            )
         self._volume = self._volume0.copy()
         self._rho = np.full(n, float(self.rho))
         self._params = np.array([packed_parameters(x.hydro) for x in models])

@@ -60,6 +60,7 @@ def build_mujoco(scenario, units: FormationUnits):
         seabed_depth=p.seabed_depth_m,
         ocean=ocean,
         hull=None if sc.ocean is None else sc.ocean.hull(),
+        ballast_depth=None if sc.ocean is None else sc.ocean.ballast_depth_m,
     )
     gains = {}
     if p.gains is not None:

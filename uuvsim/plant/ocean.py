@@ -79,6 +79,13 @@ class OceanConfig(BaseModel):
     hull_reference_temperature_c: float = Field(
         10.0, ge=-2.5, le=40, description="T0: the hull displaces V0 at it, °C"
     )
+    ballast_depth_m: float | None = Field(
+        None,
+        ge=0,
+        le=11000,
+        description="trim every glider neutral at this depth of this water with the pump at "
+        "zero (what a pilot ballasts for); none: neutral in 1025 kg/m3 at the surface",
+    )
 
     @model_validator(mode="after")
     def _one_cast(self):
@@ -96,6 +103,12 @@ class OceanConfig(BaseModel):
             self.hull_thermal_expansion,
             self.hull_reference_temperature_c,
         )
+
+
+def neutral_volume(ocean: Ocean, hull: HullElasticity, mass: float, depth: float) -> float:
+    """The surface hull volume V0 [m³] that makes a glider of ``mass`` neutral at ``depth``."""
+    factor = hull.volume_factor(ocean.pressure(depth), ocean.temperature(depth))
+    return float(mass / (ocean.density(depth) * factor))
 
 
 class Ocean:
