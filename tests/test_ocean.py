@@ -113,6 +113,47 @@ def test_ballast_makes_the_glider_neutral_where_it_says(capsys):
     assert code == 0 and printed["trim_kg"] == pytest.approx(trim["trim_kg"])
 
 
+def test_below_the_cast_pressure_and_density_go_on_growing_with_depth():
+    ocean = Ocean.from_csv(PROFILE)  # the cast ends at 1000 m
+    assert ocean.pressure(1500.0) == pytest.approx(1e4 * gsw.p_from_z(-1500.0, 36.8), rel=1e-6)
+    assert ocean.density(1500.0) > ocean.density(1000.0) + 2.0
+    assert ocean.temperature(1500.0) == ocean.temperature(1000.0)
+
+
+@pytest.mark.parametrize(
+    ("override", "expected"),
+    [
+        (
+            "ocean={depth_m=[0, 10, 20], temperature_c=[10, 10], salinity_psu=[35, 35, 35]}",
+            "temperature_c: expected one value per depth",
+        ),
+        ("ocean={profile='cast.csv', depth_m=[0, 10]}", "either profile or the inline cast"),
+        ("plant.kind=kinematic", 'ocean: expected plant.kind = "mujoco"'),
+    ],
+)
+def test_a_bad_ocean_section_is_refused_at_load_naming_the_field(override, expected):
+    from uuvsim.errors import UserError
+    from uuvsim.scenario import load_scenario, scenario_path
+
+    with pytest.raises(UserError, match="ocean") as err:
+        load_scenario(scenario_path("paper_sect5_mujoco_ocean"), [override])
+    assert expected in str(err.value) and "\n" not in str(err.value)
+
+
+def test_the_glider_dac_export_of_a_stratified_run_carries_its_density(tmp_path):
+    import netCDF4
+
+    main(["run", "paper_sect5_mujoco_ocean", "--set", "mission.samples=30", "--out",
+          str(tmp_path / "run"), "--no-plot", "--quiet"])  # fmt: skip
+    assert main(["export", str(tmp_path / "run"), "--format", "ioos-dac", "--out",
+                 str(tmp_path / "dac")]) == 0  # fmt: skip
+    first = sorted((tmp_path / "dac").glob("*.nc"))[0]
+    with netCDF4.Dataset(first) as nc:
+        density, pressure = nc["density"][:], nc["pressure"][:]
+    assert np.ptp(density) > 0.3 and density.min() > 1024.5  # the cast's, not the tank's 1025
+    assert np.all(np.diff(pressure) * np.diff(density) >= -1e-9)  # denser deeper
+
+
 def test_a_glider_ballasted_for_its_water_is_neutral_at_the_depth_asked():
     ocean = Ocean.from_csv(PROFILE)
     plant = MujocoPlant([("g", "slocum", 0, 0, 0, 40.0)], ocean=ocean, ballast_depth=40.0)
@@ -129,7 +170,11 @@ def test_a_glider_ballasted_for_its_water_is_neutral_at_the_depth_asked():
     ("content", "expected"),
     [
         ("depth_m,temperature_c\n0,10\n", "salinity_psu: expected a column of that name"),
-        ("depth_m,temperature_c,salinity_psu\n0,10,35\n5,x,35\n", "expected numbers"),
+        (
+            "depth_m,temperature_c,salinity_psu\n0,10,35\n5,x,35\n",
+            "temperature_c: expected a number on line 3, got 'x'",
+        ),
+        ("depth_m,temperature_c,salinity_psu\n", "expected a header"),
         ("depth_m,temperature_c,salinity_psu\n10,10,35\n5,10,35\n", "depth_m: expected depths"),
         ("depth_m,temperature_c,salinity_psu\n0,10,35\n5,10,55\n", "salinity_psu: expected"),
     ],

@@ -429,6 +429,10 @@ class Scenario(_Section):
 
     @model_validator(mode="after")
     def _consistent(self):
+        if self.ocean is not None and self.plant.kind != "mujoco":
+            raise _FieldError(
+                ("ocean",), 'expected plant.kind = "mujoco": the kinematic plant has no buoyancy'
+            )
         try:
             self.formation.tree()
         except ValueError as err:

@@ -13,7 +13,8 @@ What is in a file, and from where:
   glider's interpolated fixes);
 - ``pressure``: from the simulated pressure sensor's depth (``meas_depth``; the truth where it
   gave none), hydrostatic in the simulated water; ``depth``: the sensor's depth;
-- ``density``: the simulated water's (uniform in uuvsim's ocean);
+- ``density``: the simulated water's (1025 kg/m³ in the tank; the logged TEOS-10 density at
+  the glider in a run with an ``[ocean]``, pressure then TEOS-10's);
 - ``temperature``, ``conductivity``, ``salinity``: fill values — uuvsim simulates no CTD;
 - ``u``, ``v`` (depth-averaged current): fill values — the log holds no current estimate;
 - every ``*_qc`` flag: 0, "no_qc_performed".
@@ -129,6 +130,7 @@ def export_run(run_dir: str | Path, out: str | Path) -> list[Path]:
                     ds["latitude"].values[cut, i],
                     ds["longitude"].values[cut, i],
                     sensed[cut],
+                    ds["density"].values[cut, i] if "density" in ds else None,
                 )
                 _write_profile(path, ds.attrs, profile)
                 written.append(path)
@@ -166,6 +168,7 @@ class Profile:
     lat: np.ndarray
     lon: np.ndarray
     depth: np.ndarray
+    density: np.ndarray | None = None  #: kg/m^3 at the glider, from a stratified run's log
 
 
 def _write_profile(path: Path, attrs: dict, profile: Profile) -> None:
@@ -213,8 +216,12 @@ def _write_trajectory(nc, trajectory: str) -> None:
 def _series(profile: Profile) -> dict:
     """The profile's variables along ``time``: (values or None for fill, attributes)."""
     t, lat, lon, depth = profile.t, profile.lat, profile.lon, profile.depth
-    # dbar: hydrostatic in uuvsim's uniform water
-    pressure = RHO_SEAWATER * GRAVITY * depth / 1e4
+    if profile.density is None:  # dbar: hydrostatic in the constant-density tank
+        pressure, density = RHO_SEAWATER * GRAVITY * depth / 1e4, np.full(len(t), RHO_SEAWATER)
+    else:  # a stratified run: TEOS-10's sea pressure, the density logged at the glider
+        import gsw
+
+        pressure, density = gsw.p_from_z(-depth, lat), profile.density
     return {
         "time": (t, _time_attrs("Time", "measured", "time at each sample")),
         "lat": (lat, _position("lat", "Latitude", "latitude", "degrees_north", 90.0)),
@@ -234,7 +241,7 @@ def _series(profile: Profile) -> dict:
             _ctd("Salinity", "sea_water_practical_salinity", "1", 0, 40, "calculated"),
         ),
         "density": (
-            np.full(len(t), RHO_SEAWATER),
+            density,
             _ctd("Density", "sea_water_density", "kg m-3", 1015, 1040, "calculated"),
         ),
     }

@@ -615,7 +615,10 @@ class MujocoPlant(Plant):
         return float(self.model.body_subtreemass[self._body[i]])
 
     def hull_volume(self, i: int) -> float:
-        """Vehicle ``i``'s hull volume at zero pump [m^3], at the surface (neutral in ``rho``)."""
+        """Vehicle ``i``'s hull volume at zero pump [m^3] at the surface and the hull's T0.
+
+        Neutral in ``rho``, or at ``ballast_depth`` of the ocean when one was given.
+        """
         return float(self._volume0[i])
 
     def water_at(self, i: int) -> tuple[float, float]:

@@ -5,8 +5,9 @@ in-situ temperature, practical salinity) and computes, with the ``gsw`` implemen
 TEOS-10, the in-situ density and the sea pressure on a 1 m grid down the water column; the plant
 reads the three by linear interpolation at each vehicle's depth, once per stretch of held
 current, in Python and in its compiled flight alike. Between the cast's depths temperature and
-salinity are linear; below the deepest they keep its values. On the grid the interpolated density
-is within 1e-4 kg/m³ of TEOS-10 at the same depth (``tests/test_ocean.py``).
+salinity are linear; below the deepest they keep its values, while pressure and density go on
+growing with depth (the table reaches 11 000 m). On the grid the interpolated density is within
+1e-4 kg/m³ of TEOS-10 at the same depth (``tests/test_ocean.py``).
 
 The hull compresses with pressure and expands with temperature (:class:`HullElasticity`), so
 that the displaced volume is ``V0 (1 - eps p + alpha_T (T - T0)) + V_pump`` as in gliderflight's
@@ -27,6 +28,7 @@ from pydantic import BaseModel, ConfigDict, Field, model_validator
 from uuvsim.errors import UserError
 
 GRID_STEP_M = 1.0  # m, spacing of the tabulated water column
+FULL_DEPTH_M = 11000.0  # m, the table reaches the deepest ocean: pressure grows below any cast
 COLUMNS = ("depth_m", "temperature_c", "salinity_psu")
 
 
@@ -94,6 +96,12 @@ class OceanConfig(BaseModel):
             raise ValueError("expected profile = FILE, or depth_m, temperature_c and salinity_psu")
         if self.profile is not None and any(c is not None for c in inline):
             raise ValueError("expected either profile or the inline cast, not both")
+        if self.profile is None:
+            if len(self.depth_m) < 2:
+                raise ValueError("depth_m: expected at least two depths")
+            for name in ("temperature_c", "salinity_psu"):
+                if len(getattr(self, name)) != len(self.depth_m):
+                    raise ValueError(f"{name}: expected one value per depth of depth_m")
         return self
 
     def hull(self) -> HullElasticity:
@@ -149,7 +157,7 @@ class Ocean:
             raise UserError(f"{where}temperature_c: expected -2.5 to 40 °C")
         self.source = source
         self.cast = (depth, temp, salt)
-        grid = np.arange(0.0, max(depth[-1], 1.0) + GRID_STEP_M, GRID_STEP_M)
+        grid = np.arange(0.0, max(depth[-1], FULL_DEPTH_M) + GRID_STEP_M, GRID_STEP_M)
         t_grid, s_grid = np.interp(grid, depth, temp), np.interp(grid, depth, salt)
         p_dbar = gsw.p_from_z(-grid, latitude)
         absolute = gsw.SA_from_SP(s_grid, p_dbar, longitude, latitude)
@@ -168,13 +176,21 @@ class Ocean:
                 rows = list(csv.DictReader(f))
         except OSError as err:
             raise UserError(f"{path}: cannot read the ocean profile ({err.strerror})") from None
-        missing = [c for c in COLUMNS if not rows or c not in rows[0]]
+        if not rows:
+            raise UserError(f"{path}: expected a header {','.join(COLUMNS)} and rows below it")
+        missing = [c for c in COLUMNS if c not in rows[0]]
         if missing:
             raise UserError(f"{path}: {missing[0]}: expected a column of that name")
-        try:
-            columns = [[float(r[c]) for r in rows] for c in COLUMNS]
-        except (TypeError, ValueError):
-            raise UserError(f"{path}: expected numbers in {', '.join(COLUMNS)}") from None
+        columns = [[], [], []]
+        for row_number, row in enumerate(rows, start=2):  # the header is line 1
+            for values, name in zip(columns, COLUMNS, strict=True):
+                try:
+                    values.append(float(row[name]))
+                except (TypeError, ValueError):
+                    got = row.get(name)
+                    raise UserError(
+                        f"{path}: {name}: expected a number on line {row_number}, got {got!r}"
+                    ) from None
         return cls(*columns, latitude=latitude, longitude=longitude, source=str(path))
 
     @classmethod
