@@ -35,3 +35,9 @@ def test_the_environment_reference_lists_every_observed_field():
     reference = (README.parent / "uuvsim" / "envs" / "README.md").read_text()
     for field in FIELDS:
         assert f"| `{field}` |" in reference, field
+
+
+def test_the_readme_stays_a_short_users_guide():
+    lines = README.read_text().splitlines()
+    assert len(lines) <= 300
+    assert not any("issue" in line.lower() for line in lines)  # history lives in the commits

@@ -169,8 +169,8 @@ class MPC(_Section):
     max_iter: int = Field(100, gt=0, description="solver iterations per solve")
     collision: Literal["reachable", "paper"] = Field(
         "reachable",
-        description="the first move keeps d + collision_margin from where each neighbour can "
-        "be (reachable), or d + sqrt(2) max speed from where it is ((22) as printed: paper)",
+        description="the first move keeps 1.02 d + collision_margin from where each neighbour "
+        "can be (reachable), or d + sqrt(2) max speed from where it is ((22) as printed: paper)",
     )
     collision_margin: Number = Field(
         0.0, ge=0, description="distance kept beyond d for the plant's and the navigation's error"
