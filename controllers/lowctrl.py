@@ -201,6 +201,9 @@ class GliderLowctrl:
         LOWCTRL sample time [s]; default the one the gains were designed for.
     track : {"heading", "course"}
         Steer the hull heading (FORMCTRL's theta is the heading) or the course over ground.
+    min_altitude : float
+        Altitude above the bottom [m] at which a dive inflects, as the altimeter reads it
+        (flight data ``altitude``); 0: the altimeter is not used.
 
     Attributes
     ----------
@@ -219,6 +222,7 @@ class GliderLowctrl:
         depth_band: tuple[float, float] = (10.0, 50.0),
         dt: float | None = None,
         track: Literal["heading", "course"] = "heading",
+        min_altitude: float = 0.0,
     ):
         self.plant = plant
         self.index = index
@@ -245,6 +249,9 @@ class GliderLowctrl:
         )  # fmt: skip
         st["mode"] = core.DIVE if f[core.DEPTH] < lower else core.CLIMB
         st["band_upper"], st["band_lower"] = self.depth_band
+        if not 0.0 <= min_altitude < 1000.0:
+            raise ValueError(f"min_altitude {min_altitude}: expected 0 <= m < 1000")
+        st["min_altitude"] = float(min_altitude)
         st["v_filtered"] = st["pitch_last"] = np.nan
         st["ref0"] = f[core.HEADING]  # hold the present heading (ref_turn, ref_span = 0)
         st["speed_ref"] = self._speed_limits()[0]

@@ -23,6 +23,7 @@ from numba import njit
 from controllers import angles, flight_data, pitch
 from controllers.angles import wrap
 from controllers.flight_data import (
+    ALTITUDE,
     BATTERY,
     DEPTH,
     GROUND_X,
@@ -69,6 +70,7 @@ STATE = np.dtype(
         ("failed", "i8"),  # 1: LOWCTRL has a fault (the fleet tick runs the failed path)
         ("full_climb", "i8"),  # 1: SURFACE climbs at full pump (ESCAPE), 0: at the speed asked
         ("band_upper", "f8"), ("band_lower", "f8"),  # m, the depth band flown now
+        ("min_altitude", "f8"),  # m, climb when the altimeter reads less (0: never)
         ("pitch_integral", "f8"), ("pitch_last", "f8"),  # pitch PID; last is NaN at first
     ]
 )  # fmt: skip
@@ -158,6 +160,9 @@ def _update_mode(s, g, f):
     s.mode = _inflect(
         s.mode, f[DEPTH], f[PUMP_CC], f[WATER_Z], g.rate_pump, s.band_upper, s.band_lower
     )
+    # the bottom comes first: a dive inflects where the altimeter sees it too close
+    if s.mode == DIVE and 0.0 <= f[ALTITUDE] < s.min_altitude:
+        s.mode = CLIMB
 
 
 @njit(cache=True)

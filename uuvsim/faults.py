@@ -64,6 +64,7 @@ class FaultInjector:
         agents: an agent learns of them from its LOWCTRL's health and its modem's self-test.
         """
         freeze = getattr(plant, "set_actuator_freeze", None)
+        altimeter = getattr(plant, "set_altimeter_failed", None)
         for i, lowctrl in enumerate(lowctrls):
             vehicle = i + 1
             vehicle_faults = [
@@ -83,6 +84,11 @@ class FaultInjector:
             lan.set_transmitter_failed(vehicle, comm)
             if freeze is not None:
                 freeze(i, bool(vehicle_faults))
+            if altimeter is not None:
+                altimeter(i, self._active(vehicle, "altimeter", k))
+
+    def _active(self, vehicle: int, kind: str, k: int) -> bool:
+        return any(f.vehicle == vehicle and f.kind == kind and f.active(k) for f in self.specs)
 
     def fault_for(self, vehicle: int, k: int, kind: str) -> FaultSpec | None:
         """The fault of ``kind`` on ``vehicle`` that was active most recently at or before ``k``."""
@@ -93,7 +99,12 @@ class FaultInjector:
 
     def truth_state(self, vehicle: int, k: int) -> str | None:
         """'vehicle' or 'communication' if such a fault is on, else None (vehicle fault first)."""
-        kinds = {f.kind for f in self.specs if f.vehicle == vehicle and f.active(k)}
+        # a sensor fault (the altimeter) leaves the vehicle flying: not a fault state
+        kinds = {
+            f.kind
+            for f in self.specs
+            if f.vehicle == vehicle and f.active(k) and f.kind in ("vehicle", "communication")
+        }
         if "vehicle" in kinds:
             return "vehicle"
         return "communication" if kinds else None

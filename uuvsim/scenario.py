@@ -220,8 +220,9 @@ class LAN(_Section):
 class Fault(_Section):
     """A fault injected into one vehicle."""
 
-    kind: Literal["communication", "vehicle"] = Field(
-        description="a silent modem, or a failed low-level control (the vehicle stops)"
+    kind: Literal["communication", "vehicle", "altimeter"] = Field(
+        description="a silent modem, a failed low-level control (the vehicle stops), or an "
+        "altimeter that finds no bottom (MuJoCo plant; nothing tells the agent)"
     )
     vehicle: str = Field(description="name of the faulty vehicle")
     start: int = Field(ge=0, description="first sample in fault")
@@ -251,7 +252,20 @@ class Plant(_Section):
     depth_band_m: tuple[Number, Number] = Field(
         (10.0, 50.0), description="upper and lower depth of the gliders' dive cycle"
     )
-    seabed_depth_m: Number = Field(200.0, gt=0, description="depth of the MuJoCo seabed")
+    seabed_depth_m: Number = Field(
+        200.0, gt=0, description="depth of the MuJoCo seabed under the mission's origin"
+    )
+    seabed_slope: tuple[Number, Number] = Field(
+        (0.0, 0.0),
+        description="change of the seabed's depth per metre east and north (negative: rising)",
+    )
+    min_altitude_m: Number = Field(
+        0.0,
+        ge=0,
+        lt=100,
+        description="altitude above the bottom at which a dive inflects, as the altimeter reads "
+        "it (range 100 m); 0: LOWCTRL does not use the altimeter",
+    )
     gains: str | None = Field(
         None, description="LOWCTRL gains file from 'uuvsim tune'; default the committed one"
     )
@@ -429,6 +443,12 @@ class Scenario(_Section):
 
     @model_validator(mode="after")
     def _consistent(self):
+        altimeter = [n for n, f in self.faults.items() if f.kind == "altimeter"]
+        if altimeter and self.plant.kind != "mujoco":
+            raise _FieldError(
+                ("faults", altimeter[0], "kind"),
+                'expected plant.kind = "mujoco" for an altimeter fault (none on the kinematic)',
+            )
         if self.ocean is not None and self.plant.kind != "mujoco":
             raise _FieldError(
                 ("ocean",), 'expected plant.kind = "mujoco": the kinematic plant has no buoyancy'

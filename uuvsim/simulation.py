@@ -343,6 +343,7 @@ class Simulation:
         self.record = RunRecord(self.names, self.scenario.mission.samples)  # hooks read it
         self._reconfigs: list[Reconfiguration] = []
         self._drops: list[DropEvent] = []
+        self._touching = np.zeros(len(self.names), bool)  # vehicles on the seabed
         self._lowctrl_fleet()
         self._t0 = time.perf_counter()
 
@@ -435,8 +436,17 @@ class Simulation:
         self.plant.advance(self.lowctrl_dt)
 
     def end_sample(self, k: int) -> None:
-        """Close sample ``k`` once its ticks have flown (LANCOM's end of sample)."""
+        """Close sample ``k`` once its ticks have flown (LANCOM's end of sample).
+
+        A vehicle found touching the seabed now, and not at the sample before, struck it.
+        """
         self.lan.end_sample(k)
+        on_the_bottom = getattr(self.plant, "on_the_bottom", None)
+        if on_the_bottom is not None:
+            touching = on_the_bottom()
+            for i in np.flatnonzero(touching & ~self._touching):
+                self.record.bottom_strikes.append((k, int(i)))
+            self._touching = touching
 
     def finish(self, interrupted: str | None = None) -> RunResult:
         """What the run produced so far (:attr:`partial_result`), with why it stopped early."""

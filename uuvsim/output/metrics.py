@@ -91,6 +91,7 @@ def compute_metrics(result: RunResult) -> dict:
         "reconfigurations": _reconfiguration_entries(result, errors, mask),
         "recoveries": _recovery_entries(result, errors, mask),
         "drops": [{"k": d.k, "vehicle": names[d.vehicle - 1]} for d in result.drops],
+        "bottom_strikes": [{"k": k, "vehicle": names[i]} for k, i in rec.bottom_strikes],
         "mpc": _mpc_counters(result),
         "lan": counters.lan.as_dict(len(names), int(m), counters.lan_capacity),
         "localization": localization_metrics(result),

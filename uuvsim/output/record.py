@@ -225,6 +225,7 @@ class RunRecord:
         self.nees_dim = np.zeros(samples, dtype=np.int32)  # its dimension (3 per pair)
         self.loc = None  # FilterJournal: what each agent's LOC filter took from the LAN
         self.counters: FunctionCounters | None = None  # set as the run ends
+        self.bottom_strikes: list[tuple[int, int]] = []  # (sample, 0-based vehicle) of each
         # with an [ocean]: the density of the water at each vehicle and its hull volume [m^3]
         self.density: np.ndarray | None = None
         self.hull_volume: np.ndarray | None = None

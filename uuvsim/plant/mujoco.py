@@ -143,15 +143,28 @@ def _vehicle_spec(model_name: str) -> mujoco.MjSpec:
 
 
 def build_fleet_spec(
-    vehicles: Sequence[VehicleSpec], timestep: float, seabed_depth: float
+    vehicles: Sequence[VehicleSpec],
+    timestep: float,
+    seabed_depth: float,
+    seabed_slope: tuple[float, float] = (0.0, 0.0),
 ) -> mujoco.MjSpec:
-    """Assemble the ocean and one prefixed copy of each vehicle's MJCF into one spec."""
+    """Assemble the ocean and one prefixed copy of each vehicle's MJCF into one spec.
+
+    The seabed is a plane at ``seabed_depth`` under the origin whose depth changes by
+    ``seabed_slope`` (east, north) metres per metre: negative rises that way.
+    """
     folder, scene = OCEAN_SCENE
     arena = mujoco.MjSpec.from_file(str(data_dir("models") / folder / scene))
     arena.delete(arena.body("glider"))  # keep the ocean, drop the scene's own vehicle
     for key in list(arena.keys):
         arena.delete(key)
     arena.geom("seabed").pos = [0.0, 0.0, -seabed_depth]
+    gx, gy = (float(g) for g in seabed_slope)
+    if gx or gy:  # the plane z = -D - gx x - gy y: its normal is (gx, gy, 1)
+        normal = np.array([gx, gy, 1.0]) / np.sqrt(gx * gx + gy * gy + 1.0)
+        angle = np.arccos(normal[2])
+        axis = np.array([-normal[1], normal[0], 0.0]) / np.hypot(normal[0], normal[1])
+        arena.geom("seabed").quat = [np.cos(angle / 2), *(np.sin(angle / 2) * axis)]
     for v in vehicles:
         half = 0.5 * v.heading
         frame = arena.worldbody.add_frame(
@@ -179,10 +192,9 @@ class MujocoPlant(Plant):
     timestep : float
         Physics time step [s].
     seabed_depth : float
-        Depth of the flat seabed [m].
-    rho : float
-        Water density [kg/m^3] without an ``ocean``, and the density each hull is neutral in
-        at zero pump.
+        Depth of the seabed under the origin [m].
+    seabed_slope : (float, float)
+        Its change of depth per metre east and north (negative: rising); flat by default.
     ocean : Ocean, optional
         Stratified water (:mod:`uuvsim.plant.ocean`): each vehicle's buoyancy and hydrodynamics
         take the local density, its hull the local pressure and temperature (``hull``). None:
@@ -208,7 +220,7 @@ class MujocoPlant(Plant):
         current: CurrentField | None = None,
         timestep: float = 0.02,
         seabed_depth: float = 200.0,
-        rho: float = RHO_SEAWATER,
+        seabed_slope: tuple[float, float] = (0.0, 0.0),
         ocean: Ocean | None = None,
         hull: HullElasticity | None = None,
         ballast_depth: float | None = None,
@@ -219,13 +231,14 @@ class MujocoPlant(Plant):
             raise UserError(f"vehicle names must be unique and non-empty, got {names}")
         super().__init__(names)
         self.current = current or CurrentField()
-        self.rho = rho
+        self.rho = RHO_SEAWATER  # without an ocean; and what each hull is neutral in at zero pump
         self.ocean = ocean
         self.hull = hull or HullElasticity()
         self._ballast_depth = ballast_depth
         self.seabed_depth = seabed_depth
         self.model_names = [v.model for v in specs]
-        self.spec = build_fleet_spec(specs, timestep, seabed_depth)
+        self.seabed_slope = tuple(float(g) for g in seabed_slope)
+        self.spec = build_fleet_spec(specs, timestep, seabed_depth, self.seabed_slope)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self._index(specs)
@@ -255,6 +268,15 @@ class MujocoPlant(Plant):
         self._dadr = m.jnt_dofadr[root]
         self._vel_index = self._dadr[:, None] + np.arange(3)  # qvel entries of the velocities
         self._rudder_q = m.jnt_qposadr[[jid(i, "rudder") for i in range(n)]]
+        self._altimeter = np.array([m.sensor(f"{v.name}/altimeter").adr[0] for v in specs])
+        self._altimeter_ok = np.ones(n, bool)
+        self._seabed_geom = m.geom("seabed").id
+        self._geom_vehicle = np.full(m.ngeom, -1)  # which vehicle each geom belongs to
+        for i, v in enumerate(specs):
+            root = m.body(f"{v.name}/glider").id
+            for g in range(m.ngeom):
+                if m.body_rootid[m.geom_bodyid[g]] == root:
+                    self._geom_vehicle[g] = i
         self._battery_q = m.jnt_qposadr[[jid(i, "battery") for i in range(n)]]
         self._act = np.array(
             [[m.actuator(f"{v.name}/{a}").id for a in ACTUATORS[:2]] for v in specs]
@@ -377,7 +399,7 @@ class MujocoPlant(Plant):
         clock = (self._t_target, d.time, self._hold_steps())
         flight = (
             self._lo, self._hi, self._battery_q, *(np.asarray(a, float) for a in profile),
-            track_xy, track_velocity,
+            track_xy, track_velocity, d.sensordata, self._altimeter, self._altimeter_ok,
         )  # fmt: skip
         done, status, vehicle, self._t_target = mujoco_flight.fly(
             int(ticks), float(dt), clock, controller, flight, self.water_tables(),
@@ -497,7 +519,7 @@ class MujocoPlant(Plant):
             time=self.data.time,
             position=pos.copy(),
             depth=-pos[2],
-            altitude=pos[2] + self.seabed_depth,
+            altitude=pos[2] + self.seabed_depth_at(pos[0], pos[1]),
             roll=float(np.arctan2(rot[2, 1], rot[2, 2])),
             pitch=float(np.arcsin(np.clip(rot[2, 0], -1, 1))),
             heading=float(np.arctan2(rot[1, 0], rot[0, 0])),
@@ -546,9 +568,10 @@ class MujocoPlant(Plant):
         if out is None:
             out = np.empty(len(FLIGHT_FIELDS))
         d = self.data
+        altitude = d.sensordata[self._altimeter[i]] if self._altimeter_ok[i] else -1.0
         mujoco_kernels.flight_data(
             d.qpos, d.qvel, self._qadr[i], self._dadr[i], self._rudder_q[i], self._battery_q[i],
-            self._current[i], self._setpoint[i, 2], out,
+            self._current[i], self._setpoint[i, 2], altitude, out,
         )  # fmt: skip
         return out
 
@@ -556,8 +579,9 @@ class MujocoPlant(Plant):
         """:meth:`flight_data` of every vehicle, row ``i`` of ``out`` (n, len(FLIGHT_FIELDS))."""
         d = self.data
         mujoco_kernels.flight_data_fleet(
-            d.qpos, d.qvel, self._qadr, self._dadr, self._rudder_q, self._battery_q,
-            self._current, self._setpoint, out,
+            (d.qpos, d.qvel, d.sensordata), self._qadr, self._dadr, self._rudder_q,
+            self._battery_q, (self._altimeter, self._altimeter_ok), self._current,
+            self._setpoint, out,
         )  # fmt: skip
         return out
 
@@ -609,6 +633,27 @@ class MujocoPlant(Plant):
             - h.compressibility * pressure
             + h.thermal_expansion * (temperature - h.reference_temperature)
         )
+
+    def seabed_depth_at(self, x, y):
+        """Depth of the seabed [m] under the point (x, y) [m]."""
+        gx, gy = self.seabed_slope
+        return self.seabed_depth + gx * x + gy * y
+
+    def set_altimeter_failed(self, i: int, failed: bool = True) -> None:
+        """Fault injection: vehicle ``i``'s altimeter finds no bottom (it reads -1)."""
+        self._altimeter_ok[i] = not failed
+
+    def on_the_bottom(self) -> np.ndarray:
+        """(n,) bool: which vehicles touch the seabed now (MuJoCo's contacts)."""
+        touching = np.zeros(len(self.names), bool)
+        d = self.data
+        for c in range(d.ncon):
+            g1, g2 = d.contact.geom1[c], d.contact.geom2[c]
+            if self._seabed_geom in (g1, g2):
+                other = g2 if g1 == self._seabed_geom else g1
+                if self._geom_vehicle[other] >= 0:
+                    touching[self._geom_vehicle[other]] = True
+        return touching
 
     def mass(self, i: int) -> float:
         """Vehicle ``i``'s mass [kg], moving parts included."""

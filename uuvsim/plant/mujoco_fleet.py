@@ -58,6 +58,7 @@ def build_mujoco(scenario, units: FormationUnits):
         current,
         timestep=p.timestep_s,
         seabed_depth=p.seabed_depth_m,
+        seabed_slope=tuple(p.seabed_slope),
         ocean=ocean,
         hull=None if sc.ocean is None else sc.ocean.hull(),
         ballast_depth=None if sc.ocean is None else sc.ocean.ballast_depth_m,
@@ -80,6 +81,7 @@ def build_mujoco(scenario, units: FormationUnits):
                 depth_band=tuple(p.depth_band_m),
                 dt=p.lowctrl_dt_s,
                 track=p.track,
+                min_altitude=p.min_altitude_m,
             )
         )
     return plant, lowctrl, float(p.lowctrl_dt_s)

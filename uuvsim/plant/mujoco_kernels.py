@@ -218,7 +218,7 @@ def rotations(qpos, qadr):
 
 
 @njit(cache=True)
-def flight_data(qpos, qvel, a, d, rudder_q, battery_q, current, pump_cc, out):
+def flight_data(qpos, qvel, a, d, rudder_q, battery_q, current, pump_cc, altitude, out):
     """What LOWCTRL flies on, of the vehicle at qpos address ``a`` and dof address ``d``.
 
     Written to ``out`` in LOWCTRL's order, :data:`controllers.flight_data.FLIGHT_FIELDS` (SI
@@ -237,19 +237,25 @@ def flight_data(qpos, qvel, a, d, rudder_q, battery_q, current, pump_cc, out):
     out[5], out[6], out[7] = wx, wy, wz
     out[8], out[9] = qvel[d], qvel[d + 1]
     out[10], out[11], out[12] = qpos[rudder_q], qpos[battery_q], pump_cc
+    out[13] = altitude
 
 
 @njit(cache=True)
-def flight_data_fleet(qpos, qvel, qadr, dadr, rudder_q, battery_q, current, setpoint, out):
+def flight_data_fleet(state, qadr, dadr, rudder_q, battery_q, altimeter, current, setpoint, out):
     """:func:`flight_data` of every vehicle, row ``i`` of ``out`` (n, len(FLIGHT_FIELDS)).
 
+    ``state`` is ``(qpos, qvel, sensordata)``; ``altimeter`` is ``(sensordata address of each
+    altimeter, whether it works)`` (a failed one reads -1, as one that finds no bottom);
     ``current`` is (n, 2) at each vehicle, ``setpoint`` the plant's (n, 3) set-points (the pump
     column is the buoyancy engine's state).
     """
+    qpos, qvel, sensordata = state
+    adr, ok = altimeter
     for i in range(qadr.shape[0]):
+        altitude = sensordata[adr[i]] if ok[i] else -1.0
         flight_data(
             qpos, qvel, qadr[i], dadr[i], rudder_q[i], battery_q[i], current[i],
-            setpoint[i, 2], out[i],
+            setpoint[i, 2], altitude, out[i],
         )  # fmt: skip
 
 
