@@ -1018,10 +1018,9 @@ class NdmpcProblem:
         out[known] = np.minimum(out[known], keep**2)
         return out
 
-    def _parameters(self, situation: Situation) -> tuple[np.ndarray, str]:
+    def _parameters(self, situation: Situation, prev_plan, u_last) -> tuple[np.ndarray, str]:
         """The parameter vector of a solve, and why no first move can keep clear ('' if one can)."""
         s, p, m = self.settings, self.p, self.m
-        prev_plan, u_last = situation.own_past(p)
         neighbours, neighbour_trust = situation.neighbours, situation.neighbour_trust
         neighbour_plans, neighbour_moves = situation.neighbour_plans, situation.neighbour_moves
         nb = np.zeros((m, 3))
@@ -1096,7 +1095,7 @@ class NdmpcProblem:
         Infinite if no first move can keep clear.
         """
         p = self.p
-        params, infeasible = self._parameters(situation)
+        params, infeasible = self._parameters(situation, *situation.own_past(p))
         if infeasible:
             return np.full(len(plans), np.inf)
         lo, hi = self._lbx[: 3 * p], self._ubx[: 3 * p]
@@ -1123,8 +1122,8 @@ class NdmpcProblem:
         p = self.p
         t0 = time.perf_counter()
         d, leader_plan = situation.d, situation.leader_plan
-        prev_plan, _ = situation.own_past(p)
-        params, infeasible = self._parameters(situation)
+        prev_plan, u_last = situation.own_past(p)
+        params, infeasible = self._parameters(situation, prev_plan, u_last)
         if warm_start is None:
             warm_start = np.vstack([prev_plan[1:], prev_plan[-1:]])
         params_trust = self._trust_of(params)

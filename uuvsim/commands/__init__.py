@@ -18,6 +18,20 @@ COMMANDS = {
 }
 
 
+def float_pair(names: str, unit: str):
+    """An argparse type for ``A,B``: two numbers, named ``names`` (e.g. ``"U,V"``) in ``unit``."""
+    import argparse
+
+    def parse(text: str) -> tuple[float, float]:
+        try:
+            a, b = (float(p) for p in text.split(","))
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {names} in {unit}, got '{text}'") from None
+        return a, b
+
+    return parse
+
+
 def add_overrides(
     parser, help: str = "override a scenario value by dotted path, e.g. faults.f1.enabled=false"
 ) -> None:

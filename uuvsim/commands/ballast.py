@@ -10,17 +10,9 @@ the middle with the pump at zero.
 
 from __future__ import annotations
 
-import argparse
+from uuvsim.commands import float_pair
 
 HELP = "the trim (mass or pump offset) that keeps a glider neutral in a water over a depth band"
-
-
-def _band(text: str) -> tuple[float, float]:
-    try:
-        upper, lower = (float(p) for p in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected UPPER,LOWER in m, got '{text}'") from None
-    return upper, lower
 
 
 def add_arguments(parser):
@@ -30,7 +22,11 @@ def add_arguments(parser):
         help="CTD cast as CSV: depth_m, temperature_c, salinity_psu",
     )  # fmt: skip
     parser.add_argument(
-        "--depth-band", type=_band, required=True, metavar="A,B", help="upper,lower depth [m]"
+        "--depth-band",
+        type=float_pair("UPPER,LOWER", "m"),
+        required=True,
+        metavar="A,B",
+        help="upper,lower depth [m]",
     )
     parser.add_argument("--model", default="slocum", help="vehicle model (default: slocum)")
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")

@@ -8,17 +8,9 @@ attack = pitch - glide angle; vertical speed positive up.
 
 from __future__ import annotations
 
-import argparse
+from uuvsim.commands import float_pair
 
 HELP = "fly one MuJoCo glider until its glide is steady and report the glide figures"
-
-
-def _pair(text: str) -> tuple[float, float]:
-    try:
-        u, v = (float(p) for p in text.split(","))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected U,V in m/s, got '{text}'") from None
-    return u, v
 
 
 def add_arguments(parser):
@@ -39,7 +31,7 @@ def add_arguments(parser):
     )
     parser.add_argument(
         "--current",
-        type=_pair,
+        type=float_pair("U,V", "m/s"),
         default=(0.0, 0.0),
         metavar="U,V",
         help="uniform current east,north [m/s]; write --current=-0.1,0.2 for a negative U",

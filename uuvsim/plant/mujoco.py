@@ -628,11 +628,7 @@ class MujocoPlant(Plant):
         depth = -(d.qpos[self._qadr + 2] + ahead * d.qvel[self._dadr + 2])
         pressure, temperature = self.ocean.pressure(depth), self.ocean.temperature(depth)
         self._rho[:] = self.ocean.density(depth)
-        self._volume[:] = self._volume0 * (
-            1.0
-            - h.compressibility * pressure
-            + h.thermal_expansion * (temperature - h.reference_temperature)
-        )
+        self._volume[:] = self._volume0 * h.volume_factor(pressure, temperature)
 
     def seabed_depth_at(self, x, y):
         """Depth of the seabed [m] under the point (x, y) [m]."""

@@ -90,20 +90,23 @@ def build_mujoco(scenario, units: FormationUnits):
 def _check_clock_and_models(sc, units: FormationUnits) -> None:
     """Ts a multiple of LOWCTRL's sample time, that a multiple of the physics step; known models."""
     p = sc.plant
-    ticks = units.sample_s / p.lowctrl_dt_s
-    if abs(ticks - round(ticks)) > 1e-9 or round(ticks) < 1:
-        raise ScenarioError(
-            sc.source,
+    for field, whole, part, of in (
+        (
             "plant.lowctrl_dt_s",
-            f"expected a divisor of the sample time {units.sample_s} s, got {p.lowctrl_dt_s}",
-        )
-    steps = p.lowctrl_dt_s / p.timestep_s
-    if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
-        raise ScenarioError(
-            sc.source,
+            units.sample_s,
+            p.lowctrl_dt_s,
+            f"the sample time {units.sample_s} s",
+        ),
+        (
             "plant.timestep_s",
-            f"expected a divisor of plant.lowctrl_dt_s = {p.lowctrl_dt_s} s, got {p.timestep_s}",
-        )
+            p.lowctrl_dt_s,
+            p.timestep_s,
+            f"plant.lowctrl_dt_s = {p.lowctrl_dt_s} s",
+        ),
+    ):
+        ratio = whole / part
+        if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+            raise ScenarioError(sc.source, field, f"expected a divisor of {of}, got {part}")
     for i, v in enumerate(sc.vehicles):
         if v.model not in MODELS:
             raise ScenarioError(
