@@ -7,7 +7,7 @@ import pytest
 
 from controllers.lowctrl import GliderLowctrl
 from uuvsim.cli import main
-from uuvsim.plant.mujoco import MujocoPlant
+from uuvsim.plant.mujoco import Altimeter, MujocoPlant
 from uuvsim.units import FormationUnits
 
 
@@ -79,3 +79,54 @@ def test_an_altimeter_fault_needs_the_mujoco_plant(capsys):
     )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "faults.f9.kind" in err[0]
+
+
+def test_the_altimeters_noise_has_its_sigma_and_the_same_seed_gives_the_same_readings():
+    from controllers.flight_data import FLIGHT_FIELDS
+
+    def readings(seed, sigma=0.5):
+        plant = MujocoPlant([("g", "slocum", 0, 0, 0, 20.0)], seabed_depth=60.0,
+                            altimeter=Altimeter(100.0, sigma, seed))  # fmt: skip
+        out = []
+        for _ in range(400):
+            plant.advance(0.5)
+            out.append(plant.flight_data(0)[FLIGHT_FIELDS.index("altitude")])
+        return np.array(out), plant.data.sensordata[plant._altimeter[0]]
+
+    noisy, raw = readings(7)
+    assert np.std(noisy) == pytest.approx(0.5, rel=0.1)
+    assert np.mean(noisy) == pytest.approx(raw, abs=0.1)  # about 40 m, unbiased
+    assert np.array_equal(noisy, readings(7)[0]) and not np.array_equal(noisy, readings(8)[0])
+    quiet, raw = readings(7, sigma=0.0)
+    assert np.all(quiet == quiet[0]) or np.ptp(quiet) < 0.05  # the glider drifts a little
+    short = MujocoPlant(
+        [("g", "slocum", 0, 0, 0, 20.0)], seabed_depth=60.0, altimeter=Altimeter(30.0)
+    )
+    assert short.flight_data(0)[FLIGHT_FIELDS.index("altitude")] == -1.0  # 40 m: beyond range
+
+
+def test_the_compiled_flight_reads_the_noisy_altimeter_as_the_tick_by_tick_one_to_the_bit():
+    from controllers.lowctrl import FleetLowctrl
+
+    runs = []
+    for compiled in (False, True):
+        plant = MujocoPlant(
+            [("a", "slocum", 0, 0, 0, 12.0), ("b", "slocum", 40, 0, 1.0, 20.0)], timestep=0.05,
+            seabed_depth=45.0, altimeter=Altimeter(100.0, 0.8, 3),
+        )  # fmt: skip
+        units = FormationUnits(30.0, 30.0)
+        ctrls = [GliderLowctrl(plant, i, units, depth_band=(10.0, 150.0), min_altitude=10.0)
+                 for i in range(2)]  # fmt: skip
+        fleet = FleetLowctrl(ctrls)
+        for _ in range(6):
+            for c in ctrls:
+                c.set_setpoint([0.3, 0.0, 0.0])
+            if compiled:
+                assert fleet.fly(60, 0.5)
+            else:
+                for _ in range(60):
+                    plant.set_commands(fleet.tick(0.5))
+                    plant.advance(0.5)
+        runs.append(np.concatenate([plant.data.qpos, plant.data.qvel]))
+        assert plant.vehicle_state(0).depth < 40.0  # the altimeter turned the dives
+    assert np.array_equal(runs[0], runs[1])

@@ -10,7 +10,7 @@ from controllers.lowctrl import FleetLowctrl, GliderLowctrl
 from uuvsim.cli import main
 from uuvsim.plant.hydrodynamics import GRAVITY, SLOCUM, steady_glide
 from uuvsim.plant.mujoco import MujocoPlant
-from uuvsim.plant.ocean import HullElasticity, Ocean, ballast
+from uuvsim.plant.ocean import HullElasticity, Ocean, Water, ballast
 from uuvsim.resources import data_dir
 from uuvsim.units import FormationUnits
 
@@ -33,7 +33,7 @@ def test_the_tabulated_density_is_teos10_between_the_grid_points():
 def test_a_glider_at_rest_at_depth_is_buoyed_by_the_local_water_and_its_compressed_hull():
     ocean = Ocean.from_csv(PROFILE)
     hull = HullElasticity(5e-10, 7e-5, 10.0)
-    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 300.0)], ocean=ocean, hull=hull)
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 300.0)], water=Water(ocean, hull))
     rho, volume = plant.water_at(0)
     v0 = plant.hull_volume(0)
     p, temp = ocean.pressure(300.0), ocean.temperature(300.0)
@@ -78,7 +78,7 @@ def test_the_compiled_flight_in_stratified_water_is_the_flight_tick_by_tick_to_t
     for compiled in (False, True):
         plant = MujocoPlant(
             [("a", "slocum", 0, 0, 0, 12.0), ("b", "slocum", 40, 0, 1.0, 45.0)],
-            timestep=0.05, ocean=Ocean.from_csv(PROFILE), hull=HullElasticity(5e-10, 7e-5, 10.0),
+            timestep=0.05, water=Water(Ocean.from_csv(PROFILE), HullElasticity(5e-10, 7e-5, 10.0)),
         )  # fmt: skip
         units = FormationUnits(30.0, 30.0)
         ctrls = [GliderLowctrl(plant, i, units, depth_band=(10.0, 50.0)) for i in range(2)]
@@ -99,7 +99,7 @@ def test_the_compiled_flight_in_stratified_water_is_the_flight_tick_by_tick_to_t
 
 def test_ballast_makes_the_glider_neutral_where_it_says(capsys):
     ocean = Ocean.from_csv(PROFILE)
-    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 30.0)], ocean=ocean)
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 30.0)], water=Water(ocean))
     mass, v0 = plant.mass(0), plant.hull_volume(0)
     trim = ballast(ocean, (10.0, 50.0), mass, v0, HullElasticity())
     for row in trim["depths"]:
@@ -127,7 +127,7 @@ def test_below_the_cast_pressure_and_density_go_on_growing_with_depth():
             "ocean={depth_m=[0, 10, 20], temperature_c=[10, 10], salinity_psu=[35, 35, 35]}",
             "temperature_c: expected one value per depth",
         ),
-        ("ocean={profile='cast.csv', depth_m=[0, 10]}", "either profile or the inline cast"),
+        ("ocean={profile='cast.csv', depth_m=[0, 10]}", "expected one of: profile = CSV FILE"),
         ("plant.kind=kinematic", 'ocean: expected plant.kind = "mujoco"'),
     ],
 )
@@ -156,13 +156,13 @@ def test_the_glider_dac_export_of_a_stratified_run_carries_its_density(tmp_path)
 
 def test_a_glider_ballasted_for_its_water_is_neutral_at_the_depth_asked():
     ocean = Ocean.from_csv(PROFILE)
-    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 40.0)], ocean=ocean, ballast_depth=40.0)
+    plant = MujocoPlant([("g", "slocum", 0, 0, 0, 40.0)], water=Water(ocean, ballast_depth=40.0))
     rho, volume = plant.water_at(0)
     assert rho * volume == pytest.approx(plant.mass(0), rel=1e-12)  # neutral at zero pump
     plant.advance(plant.model.opt.timestep)
     force = plant.data.qfrc_applied[plant._dadr[0] + 2]
     assert force == pytest.approx(plant.mass(0) * GRAVITY, rel=1e-4)
-    untrimmed = MujocoPlant([("g", "slocum", 0, 0, 0, 40.0)], ocean=ocean)
+    untrimmed = MujocoPlant([("g", "slocum", 0, 0, 0, 40.0)], water=Water(ocean))
     assert untrimmed.water_at(0)[0] * untrimmed.water_at(0)[1] > plant.mass(0) + 0.02
 
 

@@ -154,7 +154,7 @@ def test_flight_data_agrees_with_the_vehicle_state():
         "water_y": s.velocity_water[1], "water_z": s.velocity_water[2],
         "ground_x": s.velocity_ground[0], "ground_y": s.velocity_ground[1],
         "rudder": s.rudder, "battery": s.battery, "pump_cc": s.pump_cc,
-        "altitude": 100.0,  # the altimeter's range: the seabed is farther than it sees
+        "altitude": -1.0,  # the seabed lies beyond the altimeter's range: no bottom seen
     }  # fmt: skip
     assert set(expected) == set(FLIGHT_FIELDS)  # and no current: LOWCTRL cannot read the truth
     assert s.speed_through_water > 0.1 and abs(s.pitch) > 0.1  # a real glide, not a rest state

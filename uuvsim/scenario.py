@@ -36,6 +36,7 @@ from uuvsim.errors import ScenarioError, UserError
 from uuvsim.expressions import parse_number
 from uuvsim.formation import FormationTree, Slot
 from uuvsim.patterns import PatternError, expand_scenario_data, safety_distance_of
+from uuvsim.plant.bathymetry import SeabedConfig
 from uuvsim.plant.currents import CurrentConfig
 from uuvsim.plant.ocean import OceanConfig
 from uuvsim.resources import data_dir, vehicle_models
@@ -94,6 +95,10 @@ class Mission(_Section):
         datetime(2025, 6, 1, tzinfo=UTC),
         description='UTC date and time of sample 0, ISO 8601 (e.g. "2025-06-01T00:00:00Z")',
     )
+
+    def epoch(self) -> datetime:
+        """The start time as a naive UTC datetime (what gridded files' times count from)."""
+        return self.start_time.astimezone(UTC).replace(tzinfo=None)
 
 
 class SlotSpec(_Section):
@@ -264,7 +269,7 @@ class Plant(_Section):
         ge=0,
         lt=100,
         description="altitude above the bottom at which a dive inflects, as the altimeter reads "
-        "it (range 100 m); 0: LOWCTRL does not use the altimeter",
+        "it (below sensors.altimeter_range_m); 0: LOWCTRL does not use the altimeter",
     )
     gains: str | None = Field(
         None, description="LOWCTRL gains file from 'uuvsim tune'; default the committed one"
@@ -306,6 +311,12 @@ class Sensors(_Section):
     )
     turn_sigma_deg: Number = Field(
         0.0, ge=0, description="dead reckoning: noise of the gyro's turn over one sample"
+    )
+    altimeter_range_m: Number = Field(
+        100.0, gt=0, le=1000, description="MuJoCo gliders' altimeter: farthest bottom it sees"
+    )
+    altimeter_sigma_m: Number = Field(
+        0.0, ge=0, description="MuJoCo gliders' altimeter: range noise (a reading per tick)"
     )
 
 
@@ -422,6 +433,7 @@ class Scenario(_Section):
     tasks: list[Task] = []
     current: CurrentConfig | None = None
     ocean: OceanConfig | None = None
+    seabed: SeabedConfig | None = None
     reward: Reward = Reward()
     allow: list[Literal["close_start", "close_slots", "fast_v0"]] = Field(
         [],
@@ -452,6 +464,16 @@ class Scenario(_Section):
         if self.ocean is not None and self.plant.kind != "mujoco":
             raise _FieldError(
                 ("ocean",), 'expected plant.kind = "mujoco": the kinematic plant has no buoyancy'
+            )
+        if self.plant.min_altitude_m >= self.sensors.altimeter_range_m:
+            raise _FieldError(
+                ("plant", "min_altitude_m"),
+                f"expected less than sensors.altimeter_range_m = {self.sensors.altimeter_range_m}"
+                f" (the altimeter sees no nearer bottom), got {self.plant.min_altitude_m}",
+            )
+        if self.seabed is not None and self.plant.kind != "mujoco":
+            raise _FieldError(
+                ("seabed",), 'expected plant.kind = "mujoco": the kinematic plant has no seabed'
             )
         try:
             self.formation.tree()
@@ -658,7 +680,7 @@ def _merge(base: dict, over: dict) -> dict:
 
 
 #: Scenario fields that name a file; a relative name is relative to the file that gives it.
-FILE_FIELDS = ("current.file", "plant.gains", "ocean.profile")
+FILE_FIELDS = ("current.file", "plant.gains", "ocean.profile", "ocean.file", "seabed.file")
 
 
 def _anchor_files(data: dict, folder: Path) -> dict:

@@ -104,7 +104,10 @@ def build_plant(scenario, units: FormationUnits):
         return build_mujoco(sc, units)
     current = None
     if sc.current is not None:
-        current = CurrentField.from_config(sc.current, sc.source)
+        origin = (sc.mission.origin.lat, sc.mission.origin.lon)
+        current = CurrentField.from_config(
+            sc.current, sc.source, origin=origin, epoch=sc.mission.epoch()
+        )
     plant = KinematicPlant(sc.vehicle_names, units.pose_to_si(initial), cruise_depths(sc), current)
     lowctrl = [
         KinematicLowctrl(units, plant, i, sc.plant.vertical_speed_m_s)

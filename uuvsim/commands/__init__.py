@@ -9,6 +9,7 @@ COMMANDS = {
     "run": "run",
     "glide": "glide",
     "ballast": "ballast",
+    "yo": "yo",
     "sweep": "sweep",
     "bench": "bench",
     "tune": "tune",
@@ -30,6 +31,20 @@ def float_pair(names: str, unit: str):
         return a, b
 
     return parse
+
+
+def add_ocean_options(parser, required: bool = False) -> None:
+    """``--ocean FILE`` and ``--at LAT,LON``, for the commands that fly one glider in a water."""
+    tank = "" if required else "; default the constant-density tank, incompressible hull"
+    parser.add_argument(
+        "--ocean", required=required, default=None, metavar="FILE",
+        help="the water: a CTD cast as CSV (depth_m, temperature_c, salinity_psu) or an ocean "
+        f"NetCDF (one column of it){tank}",
+    )  # fmt: skip
+    parser.add_argument(
+        "--at", type=float_pair("LAT,LON", "degrees"), default=None, metavar="LAT,LON",
+        help="where to take an ocean NetCDF's column (default: the centre of its grid)",
+    )  # fmt: skip
 
 
 def add_overrides(

@@ -10,17 +10,14 @@ the middle with the pump at zero.
 
 from __future__ import annotations
 
-from uuvsim.commands import float_pair
+from uuvsim.commands import add_ocean_options, float_pair
 
 HELP = "the trim (mass or pump offset) that keeps a glider neutral in a water over a depth band"
 
 
 def add_arguments(parser):
     """Add this command's arguments to ``parser``."""
-    parser.add_argument(
-        "--ocean", required=True, metavar="FILE",
-        help="CTD cast as CSV: depth_m, temperature_c, salinity_psu",
-    )  # fmt: skip
+    add_ocean_options(parser, required=True)
     parser.add_argument(
         "--depth-band",
         type=float_pair("UPPER,LOWER", "m"),
@@ -38,11 +35,12 @@ def run(args) -> int:
 
     from uuvsim.errors import UserError
     from uuvsim.plant.mujoco import MODELS, MujocoPlant
-    from uuvsim.plant.ocean import HullElasticity, Ocean, ballast
+    from uuvsim.plant.ocean import HullElasticity, ballast
+    from uuvsim.plant.ocean_grid import ocean_from_file
 
     if args.model not in MODELS:
         raise UserError(f"--model {args.model!r}: expected one of {', '.join(sorted(MODELS))}")
-    ocean = Ocean.from_csv(args.ocean)
+    ocean = ocean_from_file(args.ocean, args.at)
     plant = MujocoPlant([("glider", args.model, 0.0, 0.0, 0.0, 10.0)])
     mass, volume0 = plant.mass(0), plant.hull_volume(0)
     figures = {"model": args.model, "mass_kg": mass, "hull_volume_l": 1e3 * volume0}

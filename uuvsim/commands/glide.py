@@ -8,7 +8,7 @@ attack = pitch - glide angle; vertical speed positive up.
 
 from __future__ import annotations
 
-from uuvsim.commands import float_pair
+from uuvsim.commands import add_ocean_options, float_pair
 
 HELP = "fly one MuJoCo glider until its glide is steady and report the glide figures"
 
@@ -44,10 +44,7 @@ def add_arguments(parser):
         "--depth", type=float, default=None, metavar="M",
         help="depth to start the glide at [m] (default 60 m, or 60 m above the seabed to climb)",
     )  # fmt: skip
-    parser.add_argument(
-        "--ocean", default=None, metavar="FILE",
-        help="fly in this CTD cast (CSV: depth_m, temperature_c, salinity_psu), hull compressible",
-    )  # fmt: skip
+    add_ocean_options(parser)
     parser.add_argument("--json", action="store_true", help="print the figures as JSON")
 
 
@@ -56,7 +53,7 @@ def run(args) -> int:
     import json
 
     from uuvsim.plant.glide import fly_steady_glide
-    from uuvsim.plant.ocean import Ocean
+    from uuvsim.plant.ocean_grid import ocean_from_file
 
     result = fly_steady_glide(
         args.pitch,
@@ -65,7 +62,7 @@ def run(args) -> int:
         model=args.model,
         timestep=args.timestep,
         depth=args.depth,
-        ocean=None if args.ocean is None else Ocean.from_csv(args.ocean),
+        ocean=None if args.ocean is None else ocean_from_file(args.ocean, args.at),
     )
     figures = result.to_dict()
     if args.json:

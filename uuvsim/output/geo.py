@@ -44,6 +44,24 @@ def to_lat_lon(x_m, y_m, origin: tuple[float, float]) -> tuple[np.ndarray, np.nd
     return np.asarray(lat, float), np.asarray(lon, float)
 
 
+def to_local(lat, lon, origin: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
+    """Metres east and north of ``origin`` of points at latitude ``lat``, longitude ``lon``.
+
+    The inverse of :func:`to_lat_lon`.
+
+    Examples
+    --------
+    >>> x, y = to_local(36.80901, -121.9, (36.8, -121.9))
+    >>> round(float(x), 3), round(float(y) / 1000, 2)
+    (0.0, 1.0)
+    """
+    _, transformer = _projection(float(origin[0]), float(origin[1]))
+    x, y = transformer.transform(
+        np.asarray(lon, float), np.asarray(lat, float), direction="INVERSE"
+    )
+    return np.asarray(x, float), np.asarray(y, float)
+
+
 def grid_mapping(origin: tuple[float, float]) -> dict:
     """The CF grid-mapping attributes of the mission's projection (with its WKT)."""
     crs, _ = _projection(float(origin[0]), float(origin[1]))

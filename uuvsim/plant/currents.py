@@ -15,10 +15,11 @@ Kinds (``kind = ...``):
     component (``[current.gauss_markov]`` with ``sigma`` [m/s], ``tau`` [s], ``dt`` [s] and
     ``seed``), uniform in space. The same seed gives the same current.
 ``grid``
-    A gridded field read from a NetCDF ``file`` with variables ``u_var``, ``v_var`` over any of
-    the coordinates ``x``, ``y`` [m], ``z`` [m, positive down unless ``z_positive = "up"``] and
-    ``t`` [s, or datetimes counted from the first one]; interpolated linearly, held at the edge
-    values outside the grid, NaN (land) read as still water.
+    A gridded field read from a NetCDF ``file`` with variables ``u_var``, ``v_var`` [m/s] over
+    any of the coordinates ``x``, ``y`` [m] (or ``lat``, ``lon``), ``z`` [m, positive down unless
+    ``z_positive = "up"``] and ``t`` [s since the mission's start, or datetimes]; interpolated
+    linearly, held at the edge values outside the grid, NaN (land) read as still water
+    (:mod:`uuvsim.plant.gridded`).
 
 Examples
 --------
@@ -38,6 +39,7 @@ from pydantic import BaseModel, ConfigDict, Field, RootModel, ValidationError, m
 from scipy.signal import lfilter
 
 from uuvsim.errors import ScenarioError
+from uuvsim.plant.gridded import SPEED_UNITS, GridCoordinates, GriddedField
 
 M2_PERIOD = 44712.0  # s, principal lunar semi-diurnal tide
 _GM_BLOCK = 4096  # samples generated at a time, fixed so the stream never depends on queries
@@ -106,18 +108,13 @@ class TidalCurrent(_Strict):
     gauss_markov: GaussMarkov | None = Field(None, description="a random component")
 
 
-class GridCurrent(_Strict):
-    """A gridded current read from a NetCDF file."""
+class GridCurrent(GridCoordinates):
+    """A gridded current read from a NetCDF file (the coordinates' names as in the file)."""
 
     kind: Literal["grid"]
     file: str = Field(description="NetCDF file of u, v; a relative path is the scenario's")
     u_var: str = Field("u", description="name of the east component in the file, m/s")
     v_var: str = Field("v", description="name of the north component, m/s")
-    x: str = Field("x", description="name of the east coordinate, m")
-    y: str = Field("y", description="name of the north coordinate, m")
-    z: str = Field("z", description="name of the depth coordinate, m")
-    t: str = Field("t", description="name of the time coordinate, s")
-    z_positive: Literal["down", "up"] = Field("down", description="sign of z")
 
 
 class CurrentConfig(RootModel):
@@ -197,7 +194,10 @@ class CurrentField:
         return np.zeros(1), np.zeros(1), np.zeros(1)
 
     @staticmethod
-    def from_config(config, source: str = "scenario", base_dir: Path | None = None):
+    def from_config(
+        config, source: str = "scenario", base_dir: Path | None = None, origin=(36.8, -121.9),
+        epoch=None,
+    ):  # fmt: skip
         """Build the field of a :class:`CurrentConfig` (or a plain mapping, or None).
 
         Parameters
@@ -208,6 +208,10 @@ class CurrentField:
             The scenario file, for error messages.
         base_dir : Path, optional
             Folder that a relative ``file`` is resolved against (the scenario's folder).
+        origin : (float, float)
+            Latitude and longitude of the mission's x = y = 0 (for a grid over lat/lon).
+        epoch : datetime, optional
+            The mission's start (UTC): a grid's datetimes count from it (else from their first).
         """
         if config is None:
             return CurrentField()
@@ -221,7 +225,7 @@ class CurrentField:
         if isinstance(c, TidalCurrent):
             return _Tidal(c)
         if isinstance(c, GridCurrent):
-            return _Grid(c, source, base_dir)
+            return _Grid(c, source, base_dir, origin, epoch)
         return CurrentField()
 
 
@@ -288,73 +292,17 @@ class _Tidal(CurrentField):
 
 
 class _Grid(CurrentField):
-    def __init__(self, c: GridCurrent, source: str, base_dir: Path | None):
-        from scipy.interpolate import RegularGridInterpolator
-
+    def __init__(self, c: GridCurrent, source: str, base_dir: Path | None, origin, epoch):
         path = Path(c.file)
         if not path.is_absolute() and base_dir is not None:
             path = Path(base_dir) / path
-        if not path.is_file():
-            raise ScenarioError(source, "current.file", f"NetCDF file not found: {path}")
-        ds = _open(path, source)
-        with ds:
-            axes = [(c.t, "t"), (c.z, "z"), (c.y, "y"), (c.x, "x")]
-            self.axes, coords = [], []
-            grids = {}
-            for key, var in (("u_var", c.u_var), ("v_var", c.v_var)):
-                if var not in ds.variables:
-                    found = ", ".join(sorted(map(str, ds.data_vars))) or "none"
-                    raise ScenarioError(
-                        source, f"current.{key}", f"variable '{var}' not in {path} (found: {found})"
-                    )
-                da = ds[var]
-                unknown = [d for d in da.dims if d not in {a for a, _ in axes}]
-                if unknown:
-                    raise ScenarioError(
-                        source,
-                        f"current.{key}",
-                        f"'{var}' in {path} has dimensions {list(da.dims)}; expected some of "
-                        f"{[a for a, _ in axes]} (set current.x/y/z/t to the file's names)",
-                    )
-                da = da.squeeze(drop=True)  # a single-point axis carries no variation
-                if c.z in da.dims and c.z_positive == "up":
-                    da = da.assign_coords({c.z: -da[c.z]})  # to depth, positive down
-                present = [(a, k) for a, k in axes if a in da.dims]
-                da = da.sortby([a for a, _ in present]).transpose(*[a for a, _ in present])
-                grids[key] = np.nan_to_num(np.asarray(da.values, float))
-                if not coords:
-                    self.axes = [k for _, k in present]
-                    coords = [self._coordinate(da[a].values) for a, _ in present]
-        if coords:
-            self.lo = np.array([g[0] for g in coords])
-            self.hi = np.array([g[-1] for g in coords])
-            uv = np.stack([grids["u_var"], grids["v_var"]], axis=-1)  # one lookup for both
-            self.f = RegularGridInterpolator(coords, uv, bounds_error=False, fill_value=None)
-        else:
-            self.const = (float(grids["u_var"]), float(grids["v_var"]))
-
-    @staticmethod
-    def _coordinate(values):
-        values = np.asarray(values)
-        if np.issubdtype(values.dtype, np.datetime64):
-            values = (values - values[0]) / np.timedelta64(1, "s")
-        return values.astype(float)
+        names = c.grid_names()
+        variables = {"u_var": (c.u_var, SPEED_UNITS), "v_var": (c.v_var, SPEED_UNITS)}
+        self.grid = GriddedField(
+            path, variables, names, "current", source, origin, land="zero", epoch=epoch
+        )
 
     def velocity(self, x, y, depth, t):
         shape = np.broadcast(x, y, depth, t).shape
-        if not self.axes:
-            return np.full(shape, self.const[0]), np.full(shape, self.const[1])
-        vals = {"x": x, "y": y, "z": depth, "t": t}
-        pts = np.stack([np.broadcast_to(np.asarray(vals[k], float), shape) for k in self.axes], -1)
-        pts = np.clip(pts.reshape(-1, len(self.axes)), self.lo, self.hi)
-        uv = self.f(pts)
+        uv = self.grid.at(x, y, depth, t)
         return uv[:, 0].reshape(shape), uv[:, 1].reshape(shape)
-
-
-def _open(path: Path, source: str):
-    import xarray as xr
-
-    try:
-        return xr.open_dataset(path)
-    except Exception as err:  # xarray raises many types for a file it cannot read
-        raise ScenarioError(source, "current.file", f"cannot read {path} as NetCDF: {err}") from err

@@ -22,7 +22,7 @@ from controllers.pitch import PitchController
 from uuvsim.errors import UserError
 from uuvsim.plant.currents import CurrentField
 from uuvsim.plant.mujoco import MODELS, MujocoPlant
-from uuvsim.plant.ocean import Ocean
+from uuvsim.plant.ocean import Ocean, Water
 
 CONTROL_PERIOD = 0.5  # s, sample time of the pitch controller
 WINDOW = 30.0  # s, length of the window that must be steady
@@ -123,7 +123,7 @@ def fly_steady_glide(
         field,
         timestep=timestep,
         seabed_depth=SEABED,
-        ocean=ocean,
+        water=None if ocean is None else Water(ocean),
     )
     control = PitchController()
     n_window = int(round(WINDOW / CONTROL_PERIOD))

@@ -41,9 +41,10 @@ from controllers.flight_data import FLIGHT_FIELDS
 from uuvsim.errors import SimulationError, UserError
 from uuvsim.plant import mujoco_flight, mujoco_kernels
 from uuvsim.plant.base import Plant
+from uuvsim.plant.bathymetry import Bathymetry
 from uuvsim.plant.currents import CurrentField
 from uuvsim.plant.hydrodynamics import RHO_SEAWATER, SLOCUM, GliderHydro, packed_parameters
-from uuvsim.plant.ocean import HullElasticity, Ocean, neutral_volume
+from uuvsim.plant.ocean import HullElasticity, Water, neutral_volume
 from uuvsim.resources import data_dir
 
 OCEAN_SCENE = ("slocum", "scene.xml")  # models/ folder and file whose world is the arena
@@ -85,6 +86,25 @@ MODELS = {
         pump_limit=500.0,
     )
 }
+
+
+@dataclass(frozen=True)
+class Altimeter:
+    """The gliders' altimeters (MuJoCo rangefinders).
+
+    Attributes
+    ----------
+    range_m : float
+        The farthest bottom it sees [m]; a farther one, as none, reads -1.
+    sigma_m : float
+        Gaussian noise of a reading [m] (0: exact).
+    seed : int
+        Seeds the noise: the same seed, the same readings.
+    """
+
+    range_m: float = 100.0
+    sigma_m: float = 0.0
+    seed: int = 0
 
 
 @dataclass(frozen=True)
@@ -147,11 +167,13 @@ def build_fleet_spec(
     timestep: float,
     seabed_depth: float,
     seabed_slope: tuple[float, float] = (0.0, 0.0),
+    bathymetry: Bathymetry | None = None,
 ) -> mujoco.MjSpec:
     """Assemble the ocean and one prefixed copy of each vehicle's MJCF into one spec.
 
     The seabed is a plane at ``seabed_depth`` under the origin whose depth changes by
-    ``seabed_slope`` (east, north) metres per metre: negative rises that way.
+    ``seabed_slope`` (east, north) metres per metre: negative rises that way; over a
+    ``bathymetry`` grid, the grid's height field.
     """
     folder, scene = OCEAN_SCENE
     arena = mujoco.MjSpec.from_file(str(data_dir("models") / folder / scene))
@@ -165,6 +187,8 @@ def build_fleet_spec(
         angle = np.arccos(normal[2])
         axis = np.array([-normal[1], normal[0], 0.0]) / np.hypot(normal[0], normal[1])
         arena.geom("seabed").quat = [np.cos(angle / 2), *(np.sin(angle / 2) * axis)]
+    if bathymetry is not None:
+        bathymetry.add_to(arena)
     for v in vehicles:
         half = 0.5 * v.heading
         frame = arena.worldbody.add_frame(
@@ -195,14 +219,14 @@ class MujocoPlant(Plant):
         Depth of the seabed under the origin [m].
     seabed_slope : (float, float)
         Its change of depth per metre east and north (negative: rising); flat by default.
-    ocean : Ocean, optional
-        Stratified water (:mod:`uuvsim.plant.ocean`): each vehicle's buoyancy and hydrodynamics
-        take the local density, its hull the local pressure and temperature (``hull``). None:
-        the constant-density, incompressible tank.
-    hull : HullElasticity, optional
-        How the hulls compress and expand in the ``ocean`` (default gliderflight's Slocum).
-    ballast_depth : float, optional
-        Trim every hull neutral at this depth of the ``ocean`` with the pump at zero.
+    water : Water, optional
+        Stratified water and compressible hulls (:class:`uuvsim.plant.ocean.Water`): each
+        vehicle's buoyancy and hydrodynamics take the local density, its hull the local
+        pressure and temperature. None: the constant-density, incompressible tank.
+    bathymetry : Bathymetry, optional
+        A seabed grid (:mod:`uuvsim.plant.bathymetry`) over the plane of ``seabed_depth``.
+    altimeter : Altimeter
+        The altimeters' range, noise and noise seed.
 
     Notes
     -----
@@ -221,10 +245,12 @@ class MujocoPlant(Plant):
         timestep: float = 0.02,
         seabed_depth: float = 200.0,
         seabed_slope: tuple[float, float] = (0.0, 0.0),
-        ocean: Ocean | None = None,
-        hull: HullElasticity | None = None,
-        ballast_depth: float | None = None,
+        water: Water | None = None,
+        bathymetry: Bathymetry | None = None,
+        altimeter: Altimeter = Altimeter(),
     ):
+        self.altimeter = altimeter
+        self._noise_key = np.uint64(int(altimeter.seed) % 2**64)
         specs = [v if isinstance(v, VehicleSpec) else VehicleSpec(*v) for v in vehicles]
         names = [v.name for v in specs]
         if len(set(names)) != len(names) or not all(names):
@@ -232,13 +258,14 @@ class MujocoPlant(Plant):
         super().__init__(names)
         self.current = current or CurrentField()
         self.rho = RHO_SEAWATER  # without an ocean; and what each hull is neutral in at zero pump
-        self.ocean = ocean
-        self.hull = hull or HullElasticity()
-        self._ballast_depth = ballast_depth
+        self.ocean = None if water is None else water.ocean
+        self.hull = HullElasticity() if water is None else water.hull
+        self._ballast_depth = None if water is None else water.ballast_depth
         self.seabed_depth = seabed_depth
         self.model_names = [v.model for v in specs]
         self.seabed_slope = tuple(float(g) for g in seabed_slope)
-        self.spec = build_fleet_spec(specs, timestep, seabed_depth, self.seabed_slope)
+        self.bathymetry = bathymetry
+        self.spec = build_fleet_spec(specs, timestep, seabed_depth, self.seabed_slope, bathymetry)
         self.model = self.spec.compile()
         self.data = mujoco.MjData(self.model)
         self._index(specs)
@@ -270,7 +297,12 @@ class MujocoPlant(Plant):
         self._rudder_q = m.jnt_qposadr[[jid(i, "rudder") for i in range(n)]]
         self._altimeter = np.array([m.sensor(f"{v.name}/altimeter").adr[0] for v in specs])
         self._altimeter_ok = np.ones(n, bool)
-        self._seabed_geom = m.geom("seabed").id
+        self._altimeter_noise = np.full(n, float(self.altimeter.sigma_m))
+        for adr in (m.sensor(f"{v.name}/altimeter").id for v in specs):
+            m.sensor_cutoff[adr] = self.altimeter.range_m
+        self._seabed_geoms = [m.geom("seabed").id]
+        if self.bathymetry is not None:
+            self._seabed_geoms.append(m.geom("bathymetry").id)
         self._geom_vehicle = np.full(m.ngeom, -1)  # which vehicle each geom belongs to
         for i, v in enumerate(specs):
             root = m.body(f"{v.name}/glider").id
@@ -295,10 +327,11 @@ class MujocoPlant(Plant):
         # is in, held over a stretch of steps as the current is
         self._volume0 = m.body_subtreemass[self._body] / self.rho
         if self.ocean is not None and self._ballast_depth is not None:
-            mass = m.body_subtreemass[self._body]
-            self._volume0 = np.array(
-                [neutral_volume(self.ocean, self.hull, float(x), self._ballast_depth) for x in mass]
-            )
+            mass, start = m.body_subtreemass[self._body], self.data.qpos[self._pos_index]
+            self._volume0 = np.array([
+                neutral_volume(self.ocean.column(x, y), self.hull, float(w), self._ballast_depth)
+                for w, (x, y, _) in zip(mass, start, strict=True)
+            ])  # fmt: skip
         self._volume = self._volume0.copy()
         self._rho = np.full(n, float(self.rho))
         self._params = np.array([packed_parameters(x.hydro) for x in models])
@@ -389,8 +422,8 @@ class MujocoPlant(Plant):
         SimulationError
             MuJoCo reported an instability, or the state is not finite.
         """
-        profile = self.current.depth_profile()
-        if profile is None or not mujoco_kernels.MJ_STEP_ADDRESS:
+        profile, water = self.current.depth_profile(), self.water_tables()
+        if profile is None or water is None or not mujoco_kernels.MJ_STEP_ADDRESS:
             return False
         d = self.data
         tracking = self._track_xy is not None
@@ -399,10 +432,10 @@ class MujocoPlant(Plant):
         clock = (self._t_target, d.time, self._hold_steps())
         flight = (
             self._lo, self._hi, self._battery_q, *(np.asarray(a, float) for a in profile),
-            track_xy, track_velocity, d.sensordata, self._altimeter, self._altimeter_ok,
+            track_xy, track_velocity, d.sensordata, self._altimeter_arguments(),
         )  # fmt: skip
         done, status, vehicle, self._t_target = mujoco_flight.fly(
-            int(ticks), float(dt), clock, controller, flight, self.water_tables(),
+            int(ticks), float(dt), clock, controller, flight, water,
             self._engine(), self.physics_arguments(),
         )  # fmt: skip
         self.time = d.time
@@ -568,7 +601,10 @@ class MujocoPlant(Plant):
         if out is None:
             out = np.empty(len(FLIGHT_FIELDS))
         d = self.data
-        altitude = d.sensordata[self._altimeter[i]] if self._altimeter_ok[i] else -1.0
+        altitude = mujoco_kernels.altimeter_reading(
+            d.sensordata[self._altimeter[i]], self._altimeter_ok[i], self._altimeter_noise[i],
+            self._noise_key, i, d.time, float(self.altimeter.range_m),
+        )  # fmt: skip
         mujoco_kernels.flight_data(
             d.qpos, d.qvel, self._qadr[i], self._dadr[i], self._rudder_q[i], self._battery_q[i],
             self._current[i], self._setpoint[i, 2], altitude, out,
@@ -579,8 +615,8 @@ class MujocoPlant(Plant):
         """:meth:`flight_data` of every vehicle, row ``i`` of ``out`` (n, len(FLIGHT_FIELDS))."""
         d = self.data
         mujoco_kernels.flight_data_fleet(
-            (d.qpos, d.qvel, d.sensordata), self._qadr, self._dadr, self._rudder_q,
-            self._battery_q, (self._altimeter, self._altimeter_ok), self._current,
+            (d.qpos, d.qvel, d.sensordata, d.time), self._qadr, self._dadr, self._rudder_q,
+            self._battery_q, self._altimeter_arguments(), self._current,
             self._setpoint, out,
         )  # fmt: skip
         return out
@@ -624,16 +660,28 @@ class MujocoPlant(Plant):
         """Take the density and hull volume where each vehicle will be ``ahead`` seconds on."""
         if self.ocean is None:
             return
-        d, h = self.data, self.hull
-        depth = -(d.qpos[self._qadr + 2] + ahead * d.qvel[self._dadr + 2])
-        pressure, temperature = self.ocean.pressure(depth), self.ocean.temperature(depth)
-        self._rho[:] = self.ocean.density(depth)
-        self._volume[:] = self._volume0 * h.volume_factor(pressure, temperature)
+        d = self.data
+        pos = d.qpos[self._pos_index] + ahead * d.qvel[self._vel_index]
+        rho, temperature, pressure = self.ocean.water(pos[:, 0], pos[:, 1], -pos[:, 2],
+                                                      d.time + ahead)  # fmt: skip
+        self._rho[:] = rho
+        self._volume[:] = self._volume0 * self.hull.volume_factor(pressure, temperature)
 
     def seabed_depth_at(self, x, y):
-        """Depth of the seabed [m] under the point (x, y) [m]."""
+        """Depth of the seabed [m] under (x, y) [m]: the grid's over it, else the plane's."""
         gx, gy = self.seabed_slope
-        return self.seabed_depth + gx * x + gy * y
+        plane = self.seabed_depth + gx * x + gy * y
+        if self.bathymetry is None:
+            return plane
+        over = self.bathymetry.covers(x, y)
+        return np.where(over, self.bathymetry.depth_at(x, y), plane)
+
+    def _altimeter_arguments(self) -> tuple:
+        """The altimeters as the compiled flight data read them (:func:`altimeter_reading`)."""
+        return (
+            self._altimeter, self._altimeter_ok, self._altimeter_noise, self._noise_key,
+            float(self.altimeter.range_m),
+        )  # fmt: skip
 
     def set_altimeter_failed(self, i: int, failed: bool = True) -> None:
         """Fault injection: vehicle ``i``'s altimeter finds no bottom (it reads -1)."""
@@ -645,8 +693,9 @@ class MujocoPlant(Plant):
         d = self.data
         for c in range(d.ncon):
             g1, g2 = d.contact.geom1[c], d.contact.geom2[c]
-            if self._seabed_geom in (g1, g2):
-                other = g2 if g1 == self._seabed_geom else g1
+            for bed, other in ((g1, g2), (g2, g1)):
+                if bed not in self._seabed_geoms:
+                    continue
                 if self._geom_vehicle[other] >= 0:
                     touching[self._geom_vehicle[other]] = True
         return touching
@@ -669,10 +718,15 @@ class MujocoPlant(Plant):
         """
         return float(self._rho[i]), float(self._volume[i])
 
-    def water_tables(self) -> tuple:
-        """The ocean as the compiled flight reads it (empty tables: the constant tank)."""
+    def water_tables(self) -> tuple | None:
+        """The ocean as the compiled flight reads it (empty tables: the constant tank).
+
+        None for water that is not a table over depth (a gridded ocean: flown tick by tick).
+        """
         h = self.hull
         tables = self.ocean.tables() if self.ocean is not None else (np.empty(0),) * 4
+        if tables is None:
+            return None
         return (
             *tables, self._volume0, float(h.compressibility), float(h.thermal_expansion),
             float(h.reference_temperature),

@@ -56,7 +56,8 @@ def fly(ticks, dt, clock, controller, flight, water, engine, physics):
         ``(states, gains, flights, outs)``, below.
     flight : tuple
         ``(lo, hi, battery_q, profile_depth, profile_u, profile_v, track_xy, track_velocity,
-        sensordata, altimeter_address, altimeter_ok)``.
+        sensordata, altimeters)``, the last as
+        :func:`~uuvsim.plant.mujoco_kernels.flight_data_fleet` takes it.
     water : tuple
         :meth:`~uuvsim.plant.mujoco.MujocoPlant.water_tables`: the ocean's depth, density,
         temperature and pressure tables (empty: the constant tank), the hulls' zero-pump volumes
@@ -99,7 +100,7 @@ def fly(ticks, dt, clock, controller, flight, water, engine, physics):
     t_target, time, hold = clock
     states, gains, flights, outs = controller
     lo, hi, battery_q, profile_depth, profile_u, profile_v, track_xy, track_velocity = flight[:8]
-    sensordata, altimeter = flight[8], (flight[9], flight[10])
+    sensordata, altimeter = flight[8], flight[9]
     warnings, unstable = engine[3], engine[4]
     qpos, qvel, timestep, qadr, dadr, rudder_q = (
         physics[0], physics[1], physics[4], physics[5], physics[6], physics[7]
@@ -116,7 +117,7 @@ def fly(ticks, dt, clock, controller, flight, water, engine, physics):
     n = qadr.shape[0]
     for tick in range(ticks):
         flight_data_fleet(
-            (qpos, qvel, sensordata), qadr, dadr, rudder_q, battery_q, altimeter, current,
+            (qpos, qvel, sensordata, time), qadr, dadr, rudder_q, battery_q, altimeter, current,
             setpoint, flights,
         )  # fmt: skip
         tick_fleet(states, gains, flights, dt, outs)

@@ -241,18 +241,48 @@ def flight_data(qpos, qvel, a, d, rudder_q, battery_q, current, pump_cc, altitud
 
 
 @njit(cache=True)
+def _mix64(x):
+    """SplitMix64's finaliser: a well-mixed 64-bit integer from any other (counter-based)."""
+    x = x + np.uint64(0x9E3779B97F4A7C15)
+    x = (x ^ (x >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    x = (x ^ (x >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return x ^ (x >> np.uint64(31))
+
+
+@njit(cache=True)
+def altimeter_reading(raw, works, sigma, key, vehicle, time, reach):
+    """What vehicle ``vehicle``'s altimeter reads at ``time`` [s] from MuJoCo's range ``raw``.
+
+    -1 when it has failed or found no bottom within ``reach`` [m] (MuJoCo's rangefinder reads
+    its cutoff for a bottom beyond it); otherwise the range plus Gaussian noise of
+    ``sigma`` [m] (never below 0). The noise is a function of (``key``, vehicle, time in ms)
+    alone, so that the compiled flight and the tick-by-tick one read the same numbers, and the
+    same seed gives the same readings; ``sigma = 0`` returns ``raw`` untouched.
+    """
+    if not works or raw < 0.0 or raw >= reach:
+        return -1.0
+    if sigma <= 0.0:
+        return raw
+    tick = np.uint64(np.int64(np.round(time * 1000.0)))
+    base = _mix64(key ^ (np.uint64(vehicle) << np.uint64(48)) ^ tick)
+    u1 = (np.float64(base >> np.uint64(11)) + 1.0) * 2.0**-53  # (0, 1]
+    u2 = np.float64(_mix64(base) >> np.uint64(11)) * 2.0**-53
+    return max(raw + sigma * np.sqrt(-2.0 * np.log(u1)) * np.cos(2.0 * np.pi * u2), 0.0)
+
+
+@njit(cache=True)
 def flight_data_fleet(state, qadr, dadr, rudder_q, battery_q, altimeter, current, setpoint, out):
     """:func:`flight_data` of every vehicle, row ``i`` of ``out`` (n, len(FLIGHT_FIELDS)).
 
-    ``state`` is ``(qpos, qvel, sensordata)``; ``altimeter`` is ``(sensordata address of each
-    altimeter, whether it works)`` (a failed one reads -1, as one that finds no bottom);
-    ``current`` is (n, 2) at each vehicle, ``setpoint`` the plant's (n, 3) set-points (the pump
-    column is the buoyancy engine's state).
+    ``state`` is ``(qpos, qvel, sensordata, time)``; ``altimeter`` is ``(sensordata address of
+    each altimeter, whether it works, its noise sigma, the noise key, the range)`` (see
+    :func:`altimeter_reading`); ``current`` is (n, 2) at each vehicle, ``setpoint`` the plant's
+    (n, 3) set-points (the pump column is the buoyancy engine's state).
     """
-    qpos, qvel, sensordata = state
-    adr, ok = altimeter
+    qpos, qvel, sensordata, time = state
+    adr, ok, sigma, key, reach = altimeter
     for i in range(qadr.shape[0]):
-        altitude = sensordata[adr[i]] if ok[i] else -1.0
+        altitude = altimeter_reading(sensordata[adr[i]], ok[i], sigma[i], key, i, time, reach)
         flight_data(
             qpos, qvel, qadr[i], dadr[i], rudder_q[i], battery_q[i], current[i],
             setpoint[i, 2], altitude, out[i],

@@ -21,11 +21,13 @@ from __future__ import annotations
 import csv
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
 from uuvsim.errors import UserError
+from uuvsim.plant.gridded import GridCoordinates
 
 GRID_STEP_M = 1.0  # m, spacing of the tabulated water column
 FULL_DEPTH_M = 11000.0  # m, the table reaches the deepest ocean: pressure grows below any cast
@@ -59,11 +61,12 @@ class HullElasticity:
         )
 
 
-class OceanConfig(BaseModel):
-    """The ``[ocean]`` section: a CTD cast and the gliders' hull elasticity.
+class OceanConfig(GridCoordinates):
+    """The ``[ocean]`` section: the water (a CTD cast or an ocean model's grid) and the hulls.
 
-    The cast is a CSV file or the three columns inline. Without the section the water is the
-    constant-density tank.
+    The water is a CSV cast (``profile``), the three columns inline, or temperature and
+    salinity gridded in a NetCDF ``file`` (:mod:`uuvsim.plant.ocean_grid`). Without the
+    section the water is the constant-density tank.
     """
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
@@ -76,6 +79,16 @@ class OceanConfig(BaseModel):
     depth_m: list[float] | None = Field(None, description="the cast inline: depths, m down")
     temperature_c: list[float] | None = Field(None, description="in-situ temperature, °C")
     salinity_psu: list[float] | None = Field(None, description="practical salinity")
+    file: str | None = Field(
+        None,
+        description="NetCDF of temperature and salinity over depth and x/y or lat/lon (and "
+        "time), an ocean model's output (a relative path is the scenario's)",
+    )
+    temperature_var: str = Field("temperature", description="the temperature in file, °C")
+    temperature_kind: Literal["in-situ", "potential", "conservative"] = Field(
+        "in-situ", description="what the file's temperature is (an ocean model's: potential)"
+    )
+    salinity_var: str = Field("salinity", description="practical salinity in file")
     hull_compressibility: float = Field(5e-10, ge=0, le=1e-8, description="eps, 1/Pa")
     hull_thermal_expansion: float = Field(0.0, ge=0, le=1e-3, description="alpha_T, 1/K")
     hull_reference_temperature_c: float = Field(
@@ -92,11 +105,14 @@ class OceanConfig(BaseModel):
     @model_validator(mode="after")
     def _one_cast(self):
         inline = (self.depth_m, self.temperature_c, self.salinity_psu)
-        if self.profile is None and any(c is None for c in inline):
-            raise ValueError("expected profile = FILE, or depth_m, temperature_c and salinity_psu")
-        if self.profile is not None and any(c is not None for c in inline):
-            raise ValueError("expected either profile or the inline cast, not both")
-        if self.profile is None:
+        given = [self.profile is not None, any(c is not None for c in inline)]
+        given.append(self.file is not None)
+        if sum(given) != 1 or (given[1] and any(c is None for c in inline)):
+            raise ValueError(
+                "expected one of: profile = CSV FILE; depth_m, temperature_c and salinity_psu; "
+                "file = NETCDF FILE"
+            )
+        if given[1]:
             if len(self.depth_m) < 2:
                 raise ValueError("depth_m: expected at least two depths")
             for name in ("temperature_c", "salinity_psu"):
@@ -111,6 +127,26 @@ class OceanConfig(BaseModel):
             self.hull_thermal_expansion,
             self.hull_reference_temperature_c,
         )
+
+
+@dataclass(frozen=True)
+class Water:
+    """The water a MuJoCo fleet flies in, and how its hulls respond to it.
+
+    Attributes
+    ----------
+    ocean : Ocean or GriddedOcean
+        The water: a cast, or an ocean model's grid (:mod:`uuvsim.plant.ocean_grid`).
+    hull : HullElasticity
+        How the hulls compress and expand (default gliderflight's Slocum).
+    ballast_depth : float or None
+        Trim every hull neutral at this depth of the water (at its start) with the pump at zero;
+        None: neutral in 1025 kg/m³ at the surface.
+    """
+
+    ocean: object
+    hull: HullElasticity = HullElasticity()
+    ballast_depth: float | None = None
 
 
 def neutral_volume(ocean: Ocean, hull: HullElasticity, mass: float, depth: float) -> float:
@@ -212,6 +248,14 @@ class Ocean:
     def pressure(self, depth_m):
         """Sea pressure [Pa] at ``depth_m`` (0 at the surface)."""
         return np.interp(depth_m, self.depth_grid, self.pressure_grid)
+
+    def water(self, x, y, depth_m, t):
+        """(density [kg/m³], temperature [°C], sea pressure [Pa]) at points; a cast: by depth."""
+        return self.density(depth_m), self.temperature(depth_m), self.pressure(depth_m)
+
+    def column(self, x: float = 0.0, y: float = 0.0, t: float = 0.0) -> Ocean:
+        """The water column at (x, y) at time t: a cast is the same everywhere, always."""
+        return self
 
     def tables(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """(depth, density, temperature, pressure) on the grid, for compiled readers."""
