@@ -4,10 +4,13 @@ A glider's buoyancy is set by the water it is in. :class:`Ocean` takes a cast (d
 in-situ temperature, practical salinity) and computes, with the ``gsw`` implementation of
 TEOS-10, the in-situ density and the sea pressure on a 1 m grid down the water column; the plant
 reads the three by linear interpolation at each vehicle's depth, once per stretch of held
-current, in Python and in its compiled flight alike. Between the cast's depths temperature and
-salinity are linear; below the deepest they keep its values, while pressure and density go on
-growing with depth (the table reaches 11 000 m). On the grid the interpolated density is within
-1e-4 kg/m³ of TEOS-10 at the same depth (``tests/test_ocean.py``).
+current (0.5 s, at the stretch's middle), in Python and in its compiled flight alike: in the
+example cast's steepest gradient (0.042 kg/m³ per m) a glider climbing at 0.25 m/s meets water
+within 0.003 kg/m³ of the held density at the stretch's ends, and its mean to second order.
+Between the cast's depths temperature and salinity are linear; below the deepest they keep its
+values, while pressure and density go on growing with depth (the table reaches 11 000 m). On the
+grid the interpolated density is within 1e-4 kg/m³ of TEOS-10 at the same depth
+(``tests/test_ocean.py``).
 
 The hull compresses with pressure and expands with temperature (:class:`HullElasticity`), so
 that the displaced volume is ``V0 (1 - eps p + alpha_T (T - T0)) + V_pump`` as in gliderflight's
