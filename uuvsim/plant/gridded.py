@@ -56,10 +56,8 @@ class HorizontalNames(BaseModel):
     lon: str = Field("lon", description="the file's longitude coordinate (instead of x), degrees")
 
     def grid_names(self) -> GridNames:
-        """The names as the reader takes them."""
-        z, t = getattr(self, "z", "z"), getattr(self, "t", "t")
-        return GridNames(self.x, self.y, self.lat, self.lon, z, t,
-                         getattr(self, "z_positive", "down"))  # fmt: skip
+        """The names as the reader takes them (a horizontal grid's z and t: the defaults)."""
+        return GridNames(self.x, self.y, self.lat, self.lon)
 
 
 class GridCoordinates(HorizontalNames):
@@ -68,6 +66,10 @@ class GridCoordinates(HorizontalNames):
     z: str = Field("z", description="the file's depth coordinate, m")
     t: str = Field("t", description="the file's time coordinate, s or datetimes")
     z_positive: Literal["down", "up"] = Field("down", description="the sign of the file's z")
+
+    def grid_names(self) -> GridNames:
+        """The names as the reader takes them."""
+        return GridNames(self.x, self.y, self.lat, self.lon, self.z, self.t, self.z_positive)
 
 
 @dataclass(frozen=True)
